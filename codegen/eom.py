@@ -1,0 +1,84 @@
+"""The one object every formulation hands to the emitter, the tests and the benchmarks."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+
+@dataclass
+class EquationsOfMotion:
+    """``M(q) q_ddot = f(q, q_dot, u)`` and what goes with it, for the free coordinates.
+
+    Every expression is written in the input symbols of :attr:`symbols` and the
+    intermediate symbols of :attr:`defs` (ordered: each definition uses only
+    inputs and earlier definitions).
+
+    ``inverse_dynamics`` holds the generalised forces that realise given
+    accelerations, for the free coordinates and then the prescribed ones;
+    ``forcing`` includes the applied forces ``u``; ``points`` holds the base-frame
+    positions of :attr:`Layout.point_names`, three entries each.
+    """
+
+    formulation: str
+    layout: object
+    symbols: object
+    defs: dict
+    mass_matrix: list  # nq x nq
+    forcing: list  # nq
+    inverse_dynamics: list  # nq + npr
+    kinetic_energy: sp.Expr
+    potential_energy: sp.Expr
+    points: list  # 3 * npoints
+    seconds: float = 0.0
+    notes: dict = field(default_factory=dict)
+
+    def expand(self, expr):
+        """``expr`` with every intermediate substituted."""
+        subs = {}
+        for sym, value in self.defs.items():
+            subs[sym] = value.xreplace(subs)
+        return sp.sympify(expr).xreplace(subs)
+
+    def lambdify(self):
+        """Numeric Python functions of the same expressions, through ``sympy.lambdify``.
+
+        Returns a dict of functions with the argument order of the C interface:
+        ``mass_matrix(q, pr, p)``, ``forcing(q, qd, pr, p, u)``,
+        ``inverse_dynamics(q, qd, qdd, pr, p)``, ``energy(q, qd, pr, p)``,
+        ``points(q, pr, p)``. The intermediates go in as sympy's ``cse`` hook, so
+        nothing is expanded.
+        """
+        s = self.symbols
+
+        def make(args, outputs):
+            defs = self.needed_defs(outputs)
+            return sp.lambdify(args, outputs, modules="math", cse=lambda exprs: (defs, exprs), dummify=True)
+
+        return {
+            "mass_matrix": make([s.q, s.pr, s.params], self.mass_matrix),
+            "forcing": make([s.q, s.qd, s.pr, s.params, s.u], self.forcing),
+            "inverse_dynamics": make([s.q, s.qd, s.qdd, s.pr, s.params], self.inverse_dynamics),
+            "energy": make([s.q, s.qd, s.pr, s.params], [self.kinetic_energy, self.potential_energy]),
+            "points": make([s.q, s.pr, s.params], self.points),
+        }
+
+    def needed_defs(self, outputs):
+        """The definitions ``outputs`` depend on, in definition order."""
+        need = set()
+        stack = [e for e in _flatten(outputs)]
+        while stack:
+            for sym in sp.sympify(stack.pop()).free_symbols:
+                if sym in self.defs and sym not in need:
+                    need.add(sym)
+                    stack.append(self.defs[sym])
+        return [(sym, expr) for sym, expr in self.defs.items() if sym in need]
+
+
+def _flatten(outputs):
+    for item in outputs:
+        if isinstance(item, (list, tuple)):
+            yield from _flatten(item)
+        else:
+            yield item

@@ -1,0 +1,36 @@
+"""Spec -> equations of motion -> C, header and Cython wrapper sources."""
+
+from __future__ import annotations
+
+import time
+
+from . import gibbs_appell
+from .emit import emit
+
+_FORMULATIONS = {"gibbs-appell": gibbs_appell.derive}
+
+
+def derive(spec, formulation: str = "gibbs-appell"):
+    try:
+        fn = _FORMULATIONS[formulation]
+    except KeyError:
+        from appell.errors import AppellError
+
+        raise AppellError(f"formulation {formulation!r} is not available; choose one of {sorted(_FORMULATIONS)}") from None
+    return fn(spec.validate())
+
+
+def generate(spec, formulation, module_name, model_id, progress=None):
+    """``(files, info)``: the sources of ``module_name`` and the timings and op counts."""
+    say = progress or (lambda msg: None)
+    t0 = time.perf_counter()
+    say(f"deriving {spec.name} ({formulation}, {len(spec.links)} links) ...")
+    eom = derive(spec, formulation)
+    eom.notes["model_id"] = model_id
+    t1 = time.perf_counter()
+    say(f"derived in {t1 - t0:.2f} s ({len(eom.defs)} intermediates); emitting C ...")
+    files, info = emit(eom, module_name)
+    t2 = time.perf_counter()
+    say(f"emitted in {t2 - t1:.2f} s")
+    info.update(derive_seconds=t1 - t0, emit_seconds=t2 - t1, eom=eom)
+    return files, info

@@ -1,0 +1,50 @@
+"""Exceptions raised by appell.
+
+Every error a user can fix says what to fix: a :class:`SpecError` lists each
+problem of a spec with the path of the offending field, a :class:`BuildError`
+carries the compiler's own output.
+"""
+
+from __future__ import annotations
+
+
+class AppellError(Exception):
+    """Base class of the errors raised by appell."""
+
+
+class SpecError(AppellError, ValueError):
+    """A spec (TOML file, dict or Python objects) that cannot be used.
+
+    ``problems`` is a list of ``(path, message)`` pairs, one for every problem
+    found, e.g. ``("link[1].prismatic.duration", "must be > 0, got 0.0; fix:
+    give a positive duration in seconds")``.  ``source`` names where the spec
+    came from (a file name) and prefixes the message.  A plain string is taken
+    as a single problem without a path.
+    """
+
+    def __init__(self, problems, source: str | None = None):
+        if isinstance(problems, str):
+            problems = [("", problems)]
+        self.problems: list[tuple[str, str]] = [(str(p), str(m)) for p, m in problems]
+        self.source = source
+        super().__init__(self._format())
+
+    def _format(self) -> str:
+        lines = [f"{path}: {message}" if path else message for path, message in self.problems]
+        prefix = f"{self.source}: " if self.source else ""
+        if len(lines) == 1:
+            return prefix + lines[0]
+        head = f"{prefix}{len(lines)} problems in the spec:"
+        return "\n  ".join([head, *lines])
+
+
+class BuildError(AppellError):
+    """Generating, compiling or loading a model failed.
+
+    ``log`` holds the full output of the failing tool (compiler, Cython), so
+    nothing the compiler said is lost.
+    """
+
+    def __init__(self, message: str, log: str = ""):
+        super().__init__(message)
+        self.log = log

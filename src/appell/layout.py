@@ -1,0 +1,142 @@
+"""What a model is made of, in names: coordinates, parameters, points.
+
+The layout is computed from a :class:`~appell.spec.Spec` without sympy, so the
+runtime and the code generator agree on the order of every array that crosses
+the C interface:
+
+* ``x = [q, q_dot]`` for the free coordinates (``q_names``);
+* ``pr = [q_p, q_p_dot, q_p_ddot]`` for the prescribed and locked coordinates
+  (``prescribed_names``), evaluated by the runtime from their profiles;
+* ``p``, the runtime parameters (``param_names``), every physical number;
+* ``u``, the generalised forces applied to the free coordinates;
+* the outputs of inverse dynamics, one per free then prescribed coordinate
+  (``effort_names``).
+
+Only the topology (links, joint types, coordinate modes, which bodies have
+mass, payloads) changes the compiled code; :meth:`Layout.topology` is the
+canonical description that is hashed into the generated file's stamp.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+
+import numpy as np
+
+INERTIA_KEYS = ("Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz")
+ROTATION_KEYS = tuple(f"R{i}{j}" for i in range(1, 4) for j in range(1, 4))
+
+
+@dataclass(frozen=True)
+class CoordinateInfo:
+    """One joint coordinate: ``kind`` is ``"q"`` (revolute) or ``"eta"`` (prismatic)."""
+
+    name: str
+    link: int
+    kind: str
+    mode: str  # "free", "prescribed" or "locked"
+
+    @property
+    def is_free(self) -> bool:
+        return self.mode == "free"
+
+
+class Layout:
+    """Names and array positions of one model (see the module docstring)."""
+
+    def __init__(self, spec):
+        self.name = spec.name
+        self.links = [link.name for link in spec.links]
+        self.coordinates = [
+            CoordinateInfo(f"{spec.links[i].name}.{kind}", i, kind, coord.mode)
+            for i, kind, coord in spec.coordinates()
+        ]
+        self.free = [c for c in self.coordinates if c.is_free]
+        self.prescribed = [c for c in self.coordinates if not c.is_free]
+        self.q_names = [c.name for c in self.free]
+        self.x_names = self.q_names + [n + "_dot" for n in self.q_names]
+        self.prescribed_names = [c.name for c in self.prescribed]
+        self.effort_names = self.q_names + self.prescribed_names
+        self.massive = [_has_mass(link) for link in spec.links]
+        self.payloads = [link.payload is not None for link in spec.links]
+        self.beams = [link.beam for link in spec.links]
+        self.joints = [link.joint for link in spec.links]
+        self.param_names = _param_names(spec, self.massive, self.payloads)
+        self.param_index = {n: k for k, n in enumerate(self.param_names)}
+        self.point_names = [f"{n}.{w}" for n in self.links for w in ("collar", "tip")]
+
+    @property
+    def nq(self) -> int:
+        return len(self.free)
+
+    @property
+    def npr(self) -> int:
+        return len(self.prescribed)
+
+    def topology(self) -> dict:
+        """Everything that is compiled in, as plain JSON-able data."""
+        return {
+            "name": self.name,
+            "links": [
+                {
+                    "name": name,
+                    "joint": joint,
+                    "beam": beam,
+                    "massive": massive,
+                    "payload": payload,
+                    "coordinates": {c.kind: c.mode for c in self.coordinates if c.link == i},
+                }
+                for i, (name, joint, beam, massive, payload) in enumerate(
+                    zip(self.links, self.joints, self.beams, self.massive, self.payloads)
+                )
+            ],
+        }
+
+    def topology_hash(self) -> str:
+        text = json.dumps(self.topology(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _has_mass(link) -> bool:
+    body = link.rigid_body()
+    return body.mass != 0.0 or any(v != 0.0 for v in body.inertia)
+
+
+def _param_names(spec, massive, payloads) -> list[str]:
+    names = ["gravity_x", "gravity_y", "gravity_z"]
+    for link, has_mass, has_payload in zip(spec.links, massive, payloads):
+        n = link.name
+        names += [f"{n}.offset_x", f"{n}.offset_y", f"{n}.offset_z"]
+        names += [f"{n}.offset_{k}" for k in ROTATION_KEYS]
+        names.append(f"{n}.front_length")
+        if has_mass:
+            names += [f"{n}.mass", f"{n}.com_x", f"{n}.com_y", f"{n}.com_z"]
+            names += [f"{n}.{k}" for k in INERTIA_KEYS]
+        if has_payload:
+            names.append(f"{n}.payload_mass")
+            names += [f"{n}.payload_{k}" for k in INERTIA_KEYS]
+    return names
+
+
+def default_params(spec, layout: Layout | None = None) -> dict[str, float]:
+    """The parameter values a spec gives, keyed by :attr:`Layout.param_names`."""
+    layout = layout or Layout(spec)
+    values: dict[str, float] = {}
+    values.update(zip(("gravity_x", "gravity_y", "gravity_z"), map(float, spec.gravity)))
+    for link in spec.links:
+        n = link.name
+        values.update(zip((f"{n}.offset_x", f"{n}.offset_y", f"{n}.offset_z"), map(float, link.offset.xyz)))
+        rot = np.asarray(link.offset.rotation(), dtype=float)
+        for (i, j), key in zip(np.ndindex(3, 3), ROTATION_KEYS):
+            values[f"{n}.offset_{key}"] = float(rot[i, j])
+        values[f"{n}.front_length"] = float(link.front_length)
+        body = link.rigid_body()
+        values[f"{n}.mass"] = float(body.mass)
+        values.update(zip((f"{n}.com_x", f"{n}.com_y", f"{n}.com_z"), map(float, body.com)))
+        values.update({f"{n}.{k}": float(v) for k, v in zip(INERTIA_KEYS, body.inertia)})
+        if link.payload is not None:
+            values[f"{n}.payload_mass"] = float(link.payload.mass)
+            values.update({f"{n}.payload_{k}": float(v) for k, v in zip(INERTIA_KEYS, link.payload.inertia)})
+    return {name: values[name] for name in layout.param_names}

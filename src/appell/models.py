@@ -1,0 +1,253 @@
+"""Building a model from a spec, and the compiled model users call.
+
+``build`` finds the compiled extension of a spec without touching sympy when it
+exists (a preset installed with appell, or an earlier build in the cache);
+only a new topology or a changed generator derives, emits and compiles.
+
+A model is identified by its topology, its formulation and a fingerprint of
+the generator's own source files; physical numbers are runtime parameters, so
+changing a mass or a length never recompiles.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .build import _load, cache_dir, compile_module, load_preset
+from .errors import AppellError, SpecError
+from .layout import Layout, default_params
+from .profiles import Constant, as_profile
+
+FORMULATIONS = {"gibbs-appell": "ga"}
+
+
+def codegen_fingerprint() -> str:
+    """sha256 over the generator's Python files and templates (read as bytes, no import)."""
+    spec = importlib.util.find_spec("appell.codegen")
+    root = Path(next(iter(spec.submodule_search_locations)))
+    h = hashlib.sha256()
+    files = sorted(p for p in root.rglob("*") if p.suffix in (".py", ".tmpl") and "__pycache__" not in p.parts)
+    for path in files:
+        h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def _check_formulation(formulation: str) -> str:
+    if formulation not in FORMULATIONS:
+        raise AppellError(
+            f"formulation {formulation!r} is not available; choose one of {', '.join(map(repr, FORMULATIONS))}"
+        )
+    return formulation
+
+
+def module_name(spec, formulation: str = "gibbs-appell") -> str:
+    """Name of the compiled extension: spec name, formulation and topology hash."""
+    tag = FORMULATIONS[_check_formulation(formulation)]
+    return f"{spec.name}_{tag}_{Layout(spec).topology_hash()[:10]}"
+
+
+def model_id(spec, formulation: str = "gibbs-appell") -> str:
+    """What decides the generated code: topology, formulation, generator source, appell version."""
+    topo = json.dumps(Layout(spec).topology(), sort_keys=True, separators=(",", ":"))
+    text = "\0".join([topo, formulation, codegen_fingerprint(), __version__])
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _as_spec(spec):
+    from .spec import Spec
+
+    if isinstance(spec, (str, os.PathLike)):
+        return Spec.from_toml(spec)
+    if isinstance(spec, dict):
+        return Spec.from_dict(spec)
+    if not isinstance(spec, Spec):
+        raise SpecError(f"expected an appell.Spec, a TOML path or a dict, got {type(spec).__name__}")
+    return spec.validate()
+
+
+def _index_path(name: str, mid: str) -> Path:
+    return cache_dir() / "index" / f"{name}-{mid[:16]}.json"
+
+
+def _load_indexed(name: str, mid: str):
+    path = _index_path(name, mid)
+    try:
+        entry = json.loads(path.read_text())
+        module = _load(name, Path(entry["directory"]))
+    except (OSError, ValueError, KeyError, ImportError):
+        return None
+    return module if getattr(module, "MODEL_ID", None) == mid else None
+
+
+def generate_sources(spec, formulation: str = "gibbs-appell", progress=None):
+    """Derive and emit a spec: ``(files, info)`` with the C, header and Cython sources."""
+    from appell.codegen.generate import generate  # sympy is imported here, and only here
+
+    return generate(spec, formulation, module_name(spec, formulation), model_id(spec, formulation), progress)
+
+
+def build(spec, formulation: str = "gibbs-appell", *, progress=None) -> "Model":
+    """The compiled model of ``spec`` (an ``appell.Spec``, a TOML path or a dict).
+
+    Compiles once per topology and generator; later calls load the cached
+    extension without importing sympy. ``progress`` is an optional callable
+    receiving one-line status messages.
+    """
+    spec = _as_spec(spec)
+    _check_formulation(formulation)
+    name, mid = module_name(spec, formulation), model_id(spec, formulation)
+    module = load_preset(name)
+    if module is not None and getattr(module, "MODEL_ID", None) != mid:
+        module = None
+    if module is None:
+        module = _load_indexed(name, mid)
+    if module is None:
+        files, _ = generate_sources(spec, formulation, progress)
+        module = compile_module(name, files, progress=progress)
+        index = _index_path(name, mid)
+        index.parent.mkdir(parents=True, exist_ok=True)
+        tmp = index.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(json.dumps({"module": name, "directory": str(Path(module.__file__).parent)}))
+        os.replace(tmp, index)
+    return Model(module, spec, formulation)
+
+
+class Model:
+    """A compiled model: dynamics functions with names, defaults and the spec's motions.
+
+    Arrays follow :mod:`appell.layout`: ``x = [q, q_dot]`` over ``q_names``; ``p``
+    is ``None`` (the spec's values), a dict of overrides by ``param_names`` or a
+    full vector; ``u`` is ``None`` (the spec's inputs at ``t``), a dict by
+    coordinate name (missing ones are zero) or a vector over ``q_names``.
+    """
+
+    def __init__(self, compiled, spec, formulation="gibbs-appell"):
+        layout = Layout(spec)
+        if tuple(compiled.PARAM_NAMES) != tuple(layout.param_names) or tuple(compiled.Q_NAMES) != tuple(layout.q_names):
+            raise AppellError(f"compiled module {compiled.__name__} does not match the spec's layout; rebuild it")
+        self.spec, self.layout, self.formulation = spec, layout, formulation
+        self._c = compiled
+        self.name = spec.name
+        self.q_names = list(layout.q_names)
+        self.x_names = list(layout.x_names)
+        self.prescribed_names = list(layout.prescribed_names)
+        self.effort_names = list(layout.effort_names)
+        self.param_names = list(layout.param_names)
+        self.point_names = list(layout.point_names)
+        self.default_params = default_params(spec, layout)
+        self.ops = dict(compiled.OPS)
+        self.module_file = compiled.__file__
+        self._p = np.array([self.default_params[n] for n in self.param_names], dtype=float)
+        coords = {f"{spec.links[i].name}.{kind}": c for i, kind, c in spec.coordinates()}
+        self._prescribed = [
+            coords[n].profile if coords[n].mode == "prescribed" else Constant(coords[n].initial)
+            for n in self.prescribed_names
+        ]
+        self._inputs = [coords[n].input for n in self.q_names]
+        self.x0 = np.array([coords[n].initial for n in self.q_names] + [coords[n].initial_rate for n in self.q_names])
+        self._has_inputs = any(f is not None for f in self._inputs)
+        self._pr_const = np.zeros(3 * len(self._prescribed))
+        self._u0 = np.zeros(len(self.q_names))
+        self._fast = not self._prescribed and not self._has_inputs
+
+    def __repr__(self):
+        return f"<appell.Model {self.name!r} {self.formulation}: {len(self.q_names)} free, {len(self.prescribed_names)} prescribed>"
+
+    # -- arguments -------------------------------------------------------------
+    def params(self, p=None) -> np.ndarray:
+        """The parameter vector for ``p`` (``None``, dict of overrides, or full vector)."""
+        if p is None:
+            return self._p
+        if isinstance(p, dict):
+            unknown = sorted(set(p) - set(self.param_names))
+            if unknown:
+                raise KeyError(f"unknown parameter(s) {unknown}; the model's parameters are model.param_names")
+            out = self._p.copy()
+            for k, v in p.items():
+                out[self.layout.param_index[k]] = v
+            return out
+        out = np.ascontiguousarray(p, dtype=float)
+        if out.shape != self._p.shape:
+            raise ValueError(f"p: expected {self._p.size} values (model.param_names), got shape {out.shape}")
+        return out
+
+    def prescribed(self, t) -> np.ndarray:
+        """``[q_p, q_p_dot, q_p_ddot]`` of the prescribed and locked coordinates at ``t``."""
+        if not self._prescribed:
+            return self._pr_const
+        vals = np.array([f(t) for f in self._prescribed], dtype=float)
+        return np.ascontiguousarray(vals.T.ravel())
+
+    def inputs(self, t, u=None) -> np.ndarray:
+        """Generalised forces on the free coordinates at ``t`` (see the class docstring)."""
+        if u is None:
+            if not self._has_inputs:
+                return self._u0
+            return np.array([0.0 if f is None else f(t)[0] for f in self._inputs])
+        if isinstance(u, dict):
+            unknown = sorted(set(u) - set(self.q_names))
+            if unknown:
+                raise KeyError(f"u: unknown coordinate(s) {unknown}; inputs act on model.q_names")
+            return np.array([float(u.get(n, 0.0)) for n in self.q_names])
+        out = np.ascontiguousarray(u, dtype=float)
+        if out.shape != self._u0.shape:
+            raise ValueError(f"u: expected {self._u0.size} values (model.q_names), got shape {out.shape}")
+        return out
+
+    @staticmethod
+    def _vec(x):
+        return np.ascontiguousarray(x, dtype=float)
+
+    # -- dynamics -------------------------------------------------------------
+    def rhs(self, t, x, p=None, u=None) -> np.ndarray:
+        """``x_dot = [q_dot, M^-1 f]``."""
+        if self._fast and p is None and u is None:
+            try:
+                return self._c.rhs(t, x, self._pr_const, self._p, self._u0)
+            except (TypeError, ValueError):
+                pass
+        return self._c.rhs(t, self._vec(x), self.prescribed(t), self.params(p), self.inputs(t, u))
+
+    def mass_matrix(self, t, x, p=None) -> np.ndarray:
+        return self._c.mass_matrix(t, self._vec(x), self.prescribed(t), self.params(p))
+
+    def forcing(self, t, x, p=None, u=None) -> np.ndarray:
+        return self._c.forcing(t, self._vec(x), self.prescribed(t), self.params(p), self.inputs(t, u))
+
+    def inverse_dynamics(self, t, q, qd, qdd, p=None) -> np.ndarray:
+        """Generalised forces realising ``qdd``, over ``effort_names`` (free, then prescribed)."""
+        x = np.concatenate([self._vec(q), self._vec(qd)])
+        return self._c.inverse_dynamics(t, x, self._vec(qdd), self.prescribed(t), self.params(p))
+
+    def energy(self, t, x, p=None):
+        """``(kinetic, potential)`` in J; potential of gravity, zero at the base origin."""
+        T, V = self._c.energy(t, self._vec(x), self.prescribed(t), self.params(p))
+        return float(T), float(V)
+
+    def points(self, t, x, p=None) -> dict:
+        """Base-frame positions (m) of every collar and tip."""
+        flat = self._c.points(t, self._vec(x), self.prescribed(t), self.params(p))
+        return {n: flat[3 * k : 3 * k + 3] for k, n in enumerate(self.point_names)}
+
+    def input_profile(self, name):
+        return self._inputs[self.q_names.index(name)]
+
+    def with_inputs(self, inputs: dict):
+        """A copy whose spec inputs are replaced for the named free coordinates."""
+        clone = object.__new__(Model)
+        clone.__dict__.update(self.__dict__)
+        clone._inputs = list(self._inputs)
+        for name, value in inputs.items():
+            if name not in self.q_names:
+                raise KeyError(f"inputs: {name!r} is not a free coordinate; free coordinates are {self.q_names}")
+            clone._inputs[self.q_names.index(name)] = None if value is None else as_profile(value, f"inputs[{name!r}]")
+        clone._has_inputs = any(f is not None for f in clone._inputs)
+        clone._fast = not clone._prescribed and not clone._has_inputs
+        return clone

@@ -1,0 +1,224 @@
+"""Build and cache of compiled extensions (appell.build).
+
+A tiny hand-written Cython wrapper around a C function that adds two doubles
+stands in for a generated model, so these tests exercise only the build
+machinery. Without a C compiler they skip locally and fail in CI.
+"""
+
+import json
+import multiprocessing
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from appell import build
+from appell.errors import BuildError
+
+SRC = str(Path(build.__file__).resolve().parents[1])
+
+_prog, _cc_path = build.find_c_compiler()
+if _cc_path is None and not os.environ.get("CI"):
+    pytest.skip(f"no C compiler ({_prog!r} not on PATH)", allow_module_level=True)
+
+
+def adder_sources(module, body="return a + b;", c_name="adder.c"):
+    """Sources of an extension ``module`` whose ``add(a, b)`` calls C in ``c_name``."""
+    return {
+        f"{module}.pyx": textwrap.dedent(
+            """\
+            cdef extern from "adder.h":
+                double adder_add(double a, double b)
+
+            def add(double a, double b):
+                return adder_add(a, b)
+            """
+        ),
+        "adder.h": "double adder_add(double a, double b);\n",
+        c_name: '#include "adder.h"\n\ndouble adder_add(double a, double b) { %s }\n' % body,
+    }
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    root = tmp_path / "cache"
+    monkeypatch.setenv("APPELL_CACHE", str(root))
+    return root
+
+
+def build_dirs(root, module):
+    return sorted(p for p in root.iterdir() if p.is_dir() and p.name.startswith(module))
+
+
+def leftovers(root):
+    return [p.name for p in root.iterdir() if p.name.startswith(".")]
+
+
+def run_python(code, cache_root, cwd):
+    env = dict(os.environ, APPELL_CACHE=str(cache_root))
+    env["PYTHONPATH"] = os.pathsep.join([SRC, env.get("PYTHONPATH", "")])
+    return subprocess.run(
+        [sys.executable, "-c", code], cwd=cwd, env=env, capture_output=True, text=True, check=True
+    ).stdout
+
+
+def test_cache_dir_follows_env_and_is_created(tmp_path, monkeypatch):
+    monkeypatch.setenv("APPELL_CACHE", str(tmp_path / "a" / "b"))
+    assert build.cache_dir() == tmp_path / "a" / "b"
+    assert (tmp_path / "a" / "b").is_dir()
+    monkeypatch.delenv("APPELL_CACHE")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert build.cache_dir() == tmp_path / "home" / ".cache" / "appell"
+
+
+def test_key_depends_on_sources_flags_and_versions(monkeypatch):
+    src = adder_sources("m")
+    key = build.build_key(src)
+    assert len(key) == 64 and key == build.build_key(dict(reversed(list(src.items()))))
+    assert build.build_key(adder_sources("m", "return a - b;")) != key
+    assert build.build_key({**src, "extra.h": ""}) != key
+    monkeypatch.setattr(build, "COMPILE_ARGS", ["-O1"])
+    assert build.build_key(src) != key
+    monkeypatch.undo()
+    monkeypatch.setattr(build, "tool_versions", lambda: {"cython": "0"})
+    assert build.build_key(src) != key
+    assert not any("-Ofast" in a or "fast-math" in a for a in build.COMPILE_ARGS)
+
+
+def test_builds_loads_and_reuses_the_cache(cache, tmp_path):
+    messages = []
+    mod = build.compile_module("adder_basic", adder_sources("adder_basic"), progress=messages.append)
+    assert mod.add(1.5, 2.25) == 3.75
+    assert messages[0] == "compiling adder_basic ..." and messages[-1].startswith("done in ")
+    (target,) = build_dirs(cache, "adder_basic")
+    key = build.build_key(adder_sources("adder_basic"))
+    assert target.name == f"adder_basic-{key[:16]}"
+    assert (target / "complete").is_file()
+    info = json.loads((target / "build.json").read_text())
+    assert info["key"] == key and info["seconds"] > 0 and info["versions"]["appell"]
+    assert (target / "adder.c").read_text() == adder_sources("adder_basic")["adder.c"]
+    assert leftovers(cache) == []
+
+    # same process: the very same module object, no compiler
+    messages.clear()
+    again = build.compile_module("adder_basic", adder_sources("adder_basic"), progress=messages.append)
+    assert again is mod and messages == []
+
+    # a new process loads the cached binary without compiling
+    stamp = (target / "build.json").stat().st_mtime_ns
+    out = run_python(
+        "from appell import build\n"
+        "from test_sources import sources\n"
+        "msgs = []\n"
+        "m = build.compile_module('adder_basic', sources, progress=msgs.append)\n"
+        "print(m.add(2.0, 3.0), msgs)\n",
+        cache,
+        cwd=_write_sources_module(tmp_path, adder_sources("adder_basic")),
+    )
+    assert out.split() == ["5.0", "[]"]
+    assert (target / "build.json").stat().st_mtime_ns == stamp
+    assert build_dirs(cache, "adder_basic") == [target]
+
+
+def _write_sources_module(tmp_path, sources):
+    d = tmp_path / "srcmod"
+    d.mkdir(exist_ok=True)
+    (d / "test_sources.py").write_text(f"sources = {sources!r}\n")
+    return d
+
+
+def test_changed_source_gets_a_new_directory(cache):
+    first = build.compile_module("adder_change", adder_sources("adder_change"))
+    second = build.compile_module("adder_change", adder_sources("adder_change", "return a - b;"))
+    assert first.add(5.0, 2.0) == 7.0
+    assert second.add(5.0, 2.0) == 3.0
+    assert len(build_dirs(cache, "adder_change")) == 2
+
+
+def test_c_syntax_error_raises_build_error_with_compiler_output(cache):
+    sources = adder_sources("adder_broken", "return a + ;")
+    with pytest.raises(BuildError) as info:
+        build.compile_module("adder_broken", sources)
+    err = info.value
+    assert "adder_broken" in str(err) and "compil" in str(err)
+    assert "adder.c" in err.log and "error" in err.log
+    assert "expected expression" in err.log or "expected" in err.log
+    assert build_dirs(cache, "adder_broken") == []
+    assert leftovers(cache) == []
+
+
+def test_missing_compiler_says_what_to_install(cache, monkeypatch):
+    monkeypatch.setenv("CC", "no-such-compiler-xyz")
+    with pytest.raises(BuildError) as info:
+        build.compile_module("adder_nocc", adder_sources("adder_nocc"))
+    assert "no-such-compiler-xyz" in str(info.value) and "apt install gcc" in str(info.value)
+
+
+def test_rejects_bad_source_sets(cache):
+    with pytest.raises(ValueError, match="m.pyx"):
+        build.compile_module("m", {"adder.c": ""})
+    with pytest.raises(ValueError, match="plain file name"):
+        build.compile_module("m", {"m.pyx": "", "sub/x.c": ""})
+    with pytest.raises(ValueError, match="identifier"):
+        build.compile_module("1m", {"1m.pyx": ""})
+
+
+def _build_in_child(cache_root, barrier, queue):
+    os.environ["APPELL_CACHE"] = cache_root
+    from appell import build as child_build
+
+    messages = []
+    barrier.wait()
+    mod = child_build.compile_module(
+        "adder_race", adder_sources("adder_race"), progress=messages.append
+    )
+    queue.put((mod.add(20.0, 22.0), any(m.startswith("compiling") for m in messages)))
+
+
+def test_concurrent_builds_share_one_directory(cache):
+    ctx = multiprocessing.get_context("spawn")
+    barrier, queue = ctx.Barrier(2), ctx.Queue()
+    procs = [ctx.Process(target=_build_in_child, args=(str(cache), barrier, queue)) for _ in range(2)]
+    for p in procs:
+        p.start()
+    results = [queue.get(timeout=300) for _ in procs]
+    for p in procs:
+        p.join(timeout=60)
+        assert p.exitcode == 0
+    assert [r[0] for r in results] == [42.0, 42.0]
+    assert sorted(r[1] for r in results) == [False, True]  # exactly one compiled
+    assert len(build_dirs(cache, "adder_race")) == 1
+    assert leftovers(cache) == []
+
+
+def test_module_works_from_another_directory(tmp_path, monkeypatch):
+    # a relative APPELL_CACHE is pinned when used; the load must not depend on the cwd
+    work = tmp_path / "work"
+    elsewhere = tmp_path / "elsewhere"
+    work.mkdir()
+    elsewhere.mkdir()
+    monkeypatch.chdir(work)
+    monkeypatch.setenv("APPELL_CACHE", "rel_cache")
+    # the C file may share the module's name: Cython's own C goes elsewhere
+    mod = build.compile_module("adder_cwd", adder_sources("adder_cwd", c_name="adder_cwd.c"))
+    monkeypatch.chdir(elsewhere)
+    assert mod.add(1.0, 1.0) == 2.0
+    assert list(elsewhere.iterdir()) == []
+    assert build_dirs(work / "rel_cache", "adder_cwd")
+    assert Path(mod.__file__).is_absolute()
+
+
+def test_load_preset_missing_returns_none():
+    assert build.load_preset("no_such_preset_model") is None
+
+
+def test_importing_build_does_not_import_sympy(tmp_path):
+    out = run_python(
+        "import appell.build, sys; assert 'sympy' not in sys.modules; print('ok')",
+        tmp_path / "cache",
+        cwd=tmp_path,
+    )
+    assert out.strip() == "ok"
