@@ -1,0 +1,661 @@
+"""The description of a manipulator: links, joints, coordinates, bodies.
+
+A spec comes from a TOML file (:meth:`Spec.from_toml`, format in DESIGN.md,
+"Spec file (TOML)"), from a dict of the same shape (:meth:`Spec.from_dict`)
+or from these dataclasses built in Python.  Units are SI, angles radians.
+
+Validation collects every problem before raising one :class:`SpecError`
+whose message lists each as ``path: what is wrong; fix: ...``, with paths
+such as ``link[1].prismatic.travel`` (links counted from 0).  One set of
+rules serves files and Python objects: :meth:`Spec.validate` writes the
+objects back as a dict and reads that, the way a file is read.
+
+Each TOML table has a small schema below (``_BODY``, ``_LINK``, ...) naming
+its allowed keys and their kinds; the rules that tie fields together follow
+in ``_check_link`` and ``_check_chain``.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from os import PathLike
+from typing import Any
+
+import numpy as np
+
+from appell.errors import SpecError
+from appell.profiles import (
+    INVALID,
+    OMIT,
+    REQUIRED,
+    Boolean,
+    Choice,
+    Identifier,
+    Integer,
+    Number,
+    Problems,
+    Profile,
+    Using,
+    Vector,
+    is_sequence,
+    join,
+    read_profile,
+    read_profile_table,
+    read_table,
+    show,
+)
+
+__all__ = [
+    "Offset",
+    "Body",
+    "Material",
+    "Section",
+    "Payload",
+    "Damping",
+    "Coordinate",
+    "Link",
+    "Spec",
+    "JOINTS",
+    "MODES",
+    "BEAMS",
+    "TAILS",
+]
+
+JOINTS = ("R", "P", "RP", "fixed")
+MODES = ("free", "prescribed", "locked")
+BEAMS = ("rigid", "euler-bernoulli", "timoshenko")
+TAILS = ("none", "rigid", "flexible")
+
+_ZERO3 = (0.0, 0.0, 0.0)
+_ZERO6 = (0.0,) * 6
+
+
+# --------------------------------------------------------------------------
+# Data
+# --------------------------------------------------------------------------
+
+
+@dataclass
+class Offset:
+    """Constant placement of a collar frame in the parent's tip frame.
+
+    ``xyz`` (m) is the translation, ``rpy = (roll, pitch, yaw)`` (rad) the
+    rotation ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
+    """
+
+    xyz: tuple[float, float, float] = _ZERO3
+    rpy: tuple[float, float, float] = _ZERO3
+
+    def rotation(self) -> np.ndarray:
+        """The 3x3 rotation matrix ``Rz(yaw) @ Ry(pitch) @ Rx(roll)``."""
+        roll, pitch, yaw = (float(a) for a in self.rpy)
+        cr, sr = math.cos(roll), math.sin(roll)
+        cp, sp = math.cos(pitch), math.sin(pitch)
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+        ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+        rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+        return rz @ ry @ rx
+
+
+@dataclass
+class Body:
+    """Rigid mass of a link: ``mass`` (kg), ``com`` (m, collar frame at eta = 0) and
+    ``inertia = (Ixx, Iyy, Izz, Ixy, Ixz, Iyz)`` (kg m^2), the entries of the
+    inertia tensor about the com, ``[[Ixx, Ixy, Ixz], [Ixy, Iyy, Iyz], [Ixz, Iyz, Izz]]``.
+
+    In a file, ``inertia`` may also be the three diagonal entries.
+    """
+
+    mass: float
+    com: tuple[float, float, float] = _ZERO3
+    inertia: tuple[float, ...] = _ZERO6
+
+
+@dataclass
+class Material:
+    """``density`` (kg/m^3), ``youngs_modulus`` and ``shear_modulus`` (Pa),
+    Timoshenko ``shear_coefficient`` (-)."""
+
+    density: float
+    youngs_modulus: float = 0.0
+    shear_modulus: float = 0.0
+    shear_coefficient: float = 5.0 / 6.0
+
+
+@dataclass
+class Section:
+    """Cross-section: ``area`` (m^2), ``Iy = int z^2 dA`` and ``Iz = int y^2 dA`` (m^4).
+
+    ``Iz`` resists bending in local y (v), ``Iy`` bending in local z (w).
+    """
+
+    area: float
+    Iy: float
+    Iz: float
+
+
+@dataclass
+class Payload:
+    """Point body at the front tip: ``mass`` (kg), ``inertia`` entries as in
+    :class:`Body` (kg m^2), in the tip frame."""
+
+    mass: float
+    inertia: tuple[float, ...] = _ZERO6
+
+
+@dataclass
+class Damping:
+    """Kelvin-Voigt internal damping ``kelvin_voigt`` (s) and air damping ``air`` (N s/m^2)."""
+
+    kelvin_voigt: float = 0.0
+    air: float = 0.0
+
+
+@dataclass
+class Coordinate:
+    """How a joint coordinate moves.
+
+    - ``"free"``: dynamic, from ``initial`` (rad or m) and ``initial_rate``, driven by
+      ``input`` (a profile of joint torque N m or force N; None means zero).
+      In a file the input is ``torque`` (revolute) or ``force`` (prismatic).
+    - ``"prescribed"``: follows ``profile`` (a :class:`~appell.profiles.Profile`).
+      In a file the profile keys sit inline: ``{ mode = "prescribed",
+      profile = "cycloidal", start = 0.0, travel = 0.5, duration = 0.5 }``.
+    - ``"locked"``: held at ``initial``.
+    """
+
+    mode: str = "free"
+    profile: Profile | None = None
+    initial: float = 0.0
+    initial_rate: float = 0.0
+    input: Profile | None = None
+
+
+@dataclass
+class Link:
+    """One link of the chain and the joint that carries it.
+
+    The collar frame is the parent's tip frame moved by ``offset`` and turned
+    by the revolute coordinate about z; the beam axis is its x axis.
+    ``length`` is the total beam length L (m), ``front_length`` the collar-to-tip
+    distance l0 at eta = 0 (m).  A rigid link's mass is ``body``, or the beam
+    made of ``material`` and ``section``; a link with neither is massless.
+    ``modes``, ``tail``, ``rotary_inertia``, ``stiffening`` and ``damping`` are
+    for flexible beams and are not used by rigid ones.
+
+    A joint with a revolute (prismatic) part and no ``revolute`` (``prismatic``)
+    coordinate gets a free one.
+    """
+
+    name: str
+    joint: str = "R"
+    offset: Offset = field(default_factory=Offset)
+    revolute: Coordinate | None = None
+    prismatic: Coordinate | None = None
+    length: float = 0.0
+    front_length: float = 0.0
+    beam: str = "rigid"
+    body: Body | None = None
+    material: Material | None = None
+    section: Section | None = None
+    payload: Payload | None = None
+    modes: int = 0
+    tail: str = "none"
+    rotary_inertia: bool = False
+    stiffening: bool = False
+    damping: Damping = field(default_factory=Damping)
+
+    def __post_init__(self) -> None:
+        if self.has_revolute and self.revolute is None:
+            self.revolute = Coordinate("free")
+        if self.has_prismatic and self.prismatic is None:
+            self.prismatic = Coordinate("free")
+
+    @property
+    def has_revolute(self) -> bool:
+        return self.joint in ("R", "RP")
+
+    @property
+    def has_prismatic(self) -> bool:
+        return self.joint in ("P", "RP")
+
+    def rigid_body(self) -> Body:
+        """The link's rigid mass in the collar frame at eta = 0, payload excluded.
+
+        ``body`` if given; else the uniform beam from ``material`` and
+        ``section``, spanning x in ``[l0 - L, l0]``:
+        ``m = rho A L``, ``com = (l0 - L/2, 0, 0)``, ``Ixx = rho L (Iy + Iz)``,
+        ``Iyy = rho A L^3/12 + rho L Iy``, ``Izz = rho A L^3/12 + rho L Iz``;
+        else ``Body(0)``.
+        """
+        if self.body is not None:
+            return self.body
+        if self.material is None or self.section is None:
+            return Body(0.0)
+        rho, L = self.material.density, self.length
+        A, Iy, Iz = self.section.area, self.section.Iy, self.section.Iz
+        bar = rho * A * L**3 / 12.0
+        return Body(
+            mass=rho * A * L,
+            com=(self.front_length - L / 2.0, 0.0, 0.0),
+            inertia=(rho * L * (Iy + Iz), bar + rho * L * Iy, bar + rho * L * Iz, 0.0, 0.0, 0.0),
+        )
+
+
+@dataclass
+class Spec:
+    """A manipulator: its ``name`` (an identifier, used for the generated code),
+    the ``links`` from the base out, and ``gravity`` (m/s^2, base frame)."""
+
+    name: str
+    links: list[Link]
+    gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
+
+    @classmethod
+    def from_toml(cls, path: str | PathLike) -> Spec:
+        """Read and validate a spec file; problems are prefixed with the file name."""
+        source = str(path)
+        with open(path, "rb") as f:
+            text = f.read()
+        try:
+            data = tomllib.loads(text.decode("utf-8"))
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise SpecError([("", f"not a valid TOML file ({exc}); fix: correct the syntax there")],
+                            source=source) from None
+        return cls.from_dict(data, source=source)
+
+    @classmethod
+    def from_dict(cls, d: Mapping, source: str | None = "<dict>") -> Spec:
+        """Read and validate a spec from a dict shaped like the TOML file."""
+        problems = Problems()
+        spec = _read_spec(problems, d)
+        problems.raise_if_any(source)
+        return spec
+
+    def to_dict(self) -> dict:
+        """The spec as a dict shaped like the TOML file; ``from_dict`` reads it back.
+
+        A :class:`~appell.profiles.FromCallable` profile is written as
+        ``{"profile": "callable"}``, which cannot be read back.
+        """
+        return _spec_to_dict(self, keep_profiles=False)
+
+    def validate(self) -> Spec:
+        """Check the spec; raise one :class:`SpecError` listing every problem.
+
+        On success, numbers are made floats and vectors tuples in place (so a
+        spec built with ints and lists is normalised) and ``self`` is returned.
+        """
+        problems = Problems()
+        checked = _read_spec(problems, _spec_to_dict(self, keep_profiles=True))
+        problems.raise_if_any()
+        self.name, self.gravity = checked.name, checked.gravity
+        links = self.links if isinstance(self.links, list) else []
+        if len(links) == len(checked.links) and all(isinstance(x, Link) for x in links):
+            for mine, theirs in zip(links, checked.links):
+                vars(mine).update(vars(theirs))
+        else:
+            self.links = checked.links
+        return self
+
+    def coordinates(self) -> list[tuple[int, str, Coordinate]]:
+        """``(link_index, kind, coordinate)`` of every joint coordinate, in link order,
+        revolute (``kind = "q"``) before prismatic (``kind = "eta"``)."""
+        out = []
+        for i, link in enumerate(self.links):
+            if link.has_revolute:
+                out.append((i, "q", link.revolute))
+            if link.has_prismatic:
+                out.append((i, "eta", link.prismatic))
+        return out
+
+    def coordinate_names(self) -> list[str]:
+        """``"<link>.q"`` / ``"<link>.eta"`` in the order of :meth:`coordinates`."""
+        return [f"{self.links[i].name}.{kind}" for i, kind, _ in self.coordinates()]
+
+
+# --------------------------------------------------------------------------
+# Reading: one schema per TOML table
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Inertia:
+    """Inertia entries ``[Ixx, Iyy, Izz, Ixy, Ixz, Iyz]`` or ``[Ixx, Iyy, Izz]`` of a physical body."""
+
+    default: Any = _ZERO6
+
+    def read(self, problems: Problems, value: Any, path: str) -> Any:
+        if not is_sequence(value) or len(value) not in (3, 6):
+            problems.add(path, f"expected 6 numbers [Ixx, Iyy, Izz, Ixy, Ixz, Iyz] or 3 [Ixx, Iyy, Izz], "
+                         f"got {show(value)}", "write the inertia entries about the centre of mass in kg m^2")
+            return INVALID
+        entries = Vector(len(value)).read(problems, value, path)
+        if entries is INVALID:
+            return INVALID
+        entries = (*entries, 0.0, 0.0, 0.0)[:6]
+        for i, name in enumerate(("Ixx", "Iyy", "Izz")):
+            if entries[i] < 0.0:
+                problems.add(join(path, i), f"diagonal entry {name} = {entries[i]:g} is negative",
+                             "give moments of inertia >= 0")
+                return INVALID
+        trouble = _inertia_trouble(entries)
+        if trouble:
+            problems.add(path, trouble, "check the entries (order [Ixx, Iyy, Izz, Ixy, Ixz, Iyz], "
+                         "tensor entries about the centre of mass)")
+            return INVALID
+        return entries
+
+
+def _inertia_trouble(entries) -> str | None:
+    """Why an inertia tensor is not that of a physical body, or None.
+
+    A body's tensor is ``I = tr(E) 1 - E`` with ``E = int r r^T dm`` positive
+    semidefinite; so both ``I`` and ``E = tr(I)/2 1 - I`` must be PSD (the second
+    is the triangle inequality of the principal moments).
+    """
+    ixx, iyy, izz, ixy, ixz, iyz = entries
+    inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    trace = float(np.trace(inertia))
+    tol = 1e-10 * trace
+    principal = np.linalg.eigvalsh(inertia)
+    if principal[0] < -tol:
+        return f"is not positive semidefinite (principal moments {_fmt(principal)})"
+    second = np.linalg.eigvalsh(trace / 2.0 * np.eye(3) - inertia)
+    if second[0] < -tol:
+        return (f"breaks the triangle inequality: a principal moment exceeds the sum of the other two "
+                f"(principal moments {_fmt(principal)})")
+    return None
+
+
+def _fmt(values) -> str:
+    return ", ".join(f"{v:.4g}" for v in values)
+
+
+@dataclass(frozen=True)
+class Sub:
+    """A nested table read with its own schema into ``factory(**values)``.
+
+    Absent: None if ``optional``, else the factory with all defaults."""
+
+    schema: dict
+    factory: type
+    optional: bool = True
+
+    @property
+    def default(self) -> Any:
+        return None if self.optional else self.factory()
+
+    def read(self, problems: Problems, value: Any, path: str) -> Any:
+        values = read_table(problems, value, path, self.schema)
+        return INVALID if values is None else self.factory(**values)
+
+
+@dataclass(frozen=True)
+class NotYet:
+    """A key of the documented format whose feature is not implemented yet."""
+
+    feature: str
+    default: Any = OMIT
+
+    def read(self, problems: Problems, value: Any, path: str) -> Any:
+        problems.add(path, f"{self.feature} is not available yet in this version", "remove this key")
+        return OMIT
+
+
+_NONNEG = Number(lower=0.0)
+
+_OFFSET = {"xyz": Vector(3, _ZERO3), "rpy": Vector(3, _ZERO3)}
+_BODY = {"mass": _NONNEG, "com": Vector(3, _ZERO3), "inertia": Inertia()}
+_MATERIAL = {
+    "density": _NONNEG,
+    "youngs_modulus": Number(0.0, lower=0.0),
+    "shear_modulus": Number(0.0, lower=0.0),
+    "shear_coefficient": Number(5.0 / 6.0, lower=0.0),
+}
+_SECTION = {"area": _NONNEG, "Iy": _NONNEG, "Iz": _NONNEG}
+_PAYLOAD = {"mass": _NONNEG, "inertia": Inertia()}
+_DAMPING = {"kelvin_voigt": Number(0.0, lower=0.0), "air": Number(0.0, lower=0.0)}
+
+_MODE = Choice(MODES, "free")
+_INPUT = Using(read_profile, None)
+# Keys of a coordinate table by mode ("profile" of a prescribed one is read separately).
+_COORDINATE = {
+    "free": lambda input_key: {"mode": _MODE, "initial": Number(0.0), "initial_rate": Number(0.0),
+                               input_key: _INPUT},
+    "locked": lambda input_key: {"mode": _MODE, "initial": Number(0.0)},
+}
+_INPUT_KEY = {"revolute": "torque", "prismatic": "force"}
+
+
+def _coordinate_reader(part: str):
+    def read(problems: Problems, value: Any, path: str) -> Any:
+        return _read_coordinate(problems, value, path, _INPUT_KEY[part])
+
+    return read
+
+
+def _read_coordinate(problems: Problems, value: Any, path: str, input_key: str) -> Any:
+    if not isinstance(value, Mapping):
+        problems.add(path, f"expected a table, got {show(value)}",
+                     'write e.g. { mode = "free", initial = 0.0 } or { mode = "prescribed", profile = ... }')
+        return INVALID
+    mode = _MODE.read(problems, value["mode"], join(path, "mode")) if "mode" in value else "free"
+    if mode is INVALID:
+        return INVALID
+    if mode == "prescribed":
+        return _read_prescribed(problems, value, path)
+    values = read_table(problems, value, path, _COORDINATE[mode](input_key))
+    if values is None:
+        return INVALID
+    values["input"] = values.pop(input_key, None)
+    return Coordinate(**values)
+
+
+def _read_prescribed(problems: Problems, value: Mapping, path: str) -> Any:
+    kind = value.get("profile")
+    if kind is None:
+        problems.add(join(path, "profile"), "a prescribed coordinate needs a profile",
+                     'add profile = "cycloidal", start = ..., travel = ..., duration = ... '
+                     '(or "constant", "quintic", "sine", "table")')
+        return INVALID
+    if isinstance(kind, str):  # profile keys inline, as in a file
+        profile = read_profile_table(problems, value, path, also=("mode",))
+    else:  # a profile object (or anything as_profile takes), from a spec built in Python
+        if read_table(problems, value, path, {"mode": _MODE, "profile": Using(lambda *a: OMIT)}) is None:
+            return INVALID
+        profile = read_profile(problems, kind, join(path, "profile"))
+    return INVALID if profile is INVALID else Coordinate("prescribed", profile=profile)
+
+
+_LINK = {
+    "name": Identifier(),
+    "joint": Choice(JOINTS),
+    "offset": Sub(_OFFSET, Offset, optional=False),
+    "revolute": Using(_coordinate_reader("revolute")),
+    "prismatic": Using(_coordinate_reader("prismatic")),
+    "length": Number(0.0, lower=0.0),
+    "front_length": Number(0.0, lower=0.0),
+    "beam": Choice(BEAMS, "rigid"),
+    "body": Sub(_BODY, Body),
+    "material": Sub(_MATERIAL, Material),
+    "section": Sub(_SECTION, Section),
+    "payload": Sub(_PAYLOAD, Payload),
+    "modes": Integer(0, lower=0),
+    "tail": Choice(TAILS, "none"),
+    "rotary_inertia": Boolean(False),
+    "stiffening": Boolean(False),
+    "damping": Sub(_DAMPING, Damping, optional=False),
+    "transmission": NotYet("joint flexibility (transmission)"),
+    "friction": NotYet("joint friction"),
+}
+
+
+def _read_links(problems: Problems, value: Any, path: str) -> Any:
+    if not isinstance(value, list) or not value:
+        what = "no links" if isinstance(value, list) else f"expected an array of tables, got {show(value)}"
+        problems.add(path, what, "add at least one [[link]] table (note the double brackets)")
+        return INVALID
+    links = [_read_link(problems, item, join(path, i)) for i, item in enumerate(value)]
+    if any(link is INVALID for link in links):
+        return INVALID
+    before = len(problems)
+    _check_chain(problems, links)
+    return links if len(problems) == before else INVALID
+
+
+def _read_link(problems: Problems, value: Any, path: str) -> Any:
+    values = read_table(problems, value, path, _LINK)
+    if values is None:
+        return INVALID
+    before = len(problems)
+    _check_link(problems, values, path)
+    return Link(**values) if len(problems) == before else INVALID
+
+
+def _check_link(problems: Problems, v: dict, path: str) -> None:
+    """Rules between the fields of one link."""
+    joint = v["joint"]
+    for part, has in (("revolute", joint in ("R", "RP")), ("prismatic", joint in ("P", "RP"))):
+        if v[part] is not None and not has:
+            problems.add(join(path, part), f'joint "{joint}" has no {part} part',
+                         f"remove {part}, or choose a joint that has it")
+    if v["length"] > 0.0 and v["front_length"] > v["length"]:
+        problems.add(join(path, "front_length"),
+                     f"front length outside the beam: {v['front_length']:g} > length {v['length']:g}",
+                     "give front_length <= length")
+    if v["beam"] != "rigid":
+        problems.add(join(path, "beam"), "flexible links are not available yet in this version",
+                     'use beam = "rigid"')
+        return
+    body, material, section = v["body"], v["material"], v["section"]
+    if body is not None and material is not None:
+        problems.add(join(path, "body"), "body and material are both given",
+                     "give one: body for a lumped rigid link, or material and section for a uniform beam")
+    elif body is None and v["length"] > 0.0:
+        give = "or give body = { mass = ... }"
+        if material is None and section is None:
+            problems.add(join(path, "body"), f"a rigid link of length {v['length']:g} has no mass given",
+                         f"give material = {{ density = ... }} and section = {{ area = ..., Iy = ..., Iz = ... }}, {give}")
+        elif material is None:
+            problems.add(join(path, "material"), "missing: the beam's mass needs material.density",
+                         f"add material = {{ density = ... }}, {give}")
+        elif section is None:
+            problems.add(join(path, "section"), "missing: the beam's mass needs section.area",
+                         f"add section = {{ area = ..., Iy = ..., Iz = ... }}, {give}")
+
+
+def _check_chain(problems: Problems, links: list[Link]) -> None:
+    """Rules between links: unique names, no free coordinate that moves no mass."""
+    seen: dict[str, int] = {}
+    for i, link in enumerate(links):
+        if link.name in seen:
+            problems.add(join(join("link", i), "name"),
+                         f'duplicate link name "{link.name}" (also link[{seen[link.name]}])',
+                         "give each link its own name")
+        seen.setdefault(link.name, i)
+    massless_from = [False] * (len(links) + 1)
+    massless_from[-1] = True
+    for i in range(len(links) - 1, -1, -1):
+        massless_from[i] = massless_from[i + 1] and _massless(links[i])
+    for i, link in enumerate(links):
+        if not massless_from[i]:
+            continue
+        for part, kind, coordinate in (("revolute", "q", link.revolute), ("prismatic", "eta", link.prismatic)):
+            if coordinate is not None and coordinate.mode == "free":
+                problems.add(join(join("link", i), part),
+                             f'free coordinate {link.name}.{kind} moves no mass: link "{link.name}" and '
+                             f"the links after it have zero mass and inertia, so its acceleration is undefined",
+                             f'give link "{link.name}" or a later link a mass (body, material and section, '
+                             f"or payload), or make {link.name}.{kind} prescribed or locked")
+
+
+def _massless(link: Link) -> bool:
+    body = link.rigid_body()
+    payload = link.payload or Payload(0.0)
+    return body.mass == 0.0 and payload.mass == 0.0 and not any(body.inertia) and not any(payload.inertia)
+
+
+_SPEC = {
+    "name": Identifier(),
+    "gravity": Vector(3, (0.0, 0.0, -9.81)),
+    "link": Using(_read_links, REQUIRED, missing_fix="add at least one [[link]] table"),
+}
+
+
+def _read_spec(problems: Problems, value: Any) -> Spec | None:
+    values = read_table(problems, value, "", _SPEC)
+    if values is None:
+        return None
+    return Spec(name=values["name"], links=values["link"], gravity=values["gravity"])
+
+
+# --------------------------------------------------------------------------
+# Writing
+# --------------------------------------------------------------------------
+
+
+def _spec_to_dict(spec: Spec, keep_profiles: bool) -> dict:
+    links = spec.links
+    if isinstance(links, (list, tuple)):
+        links = [_link_to_dict(link, keep_profiles) for link in links]
+    return {"name": spec.name, "gravity": _plain(spec.gravity), "link": links}
+
+
+def _link_to_dict(link: Any, keep_profiles: bool) -> Any:
+    if not isinstance(link, Link):
+        return link
+    out: dict[str, Any] = {"name": link.name, "joint": link.joint}
+    for key in _LINK:
+        if key in ("name", "joint", "transmission", "friction"):
+            continue
+        value = getattr(link, key)
+        if key in _INPUT_KEY:
+            value = _coordinate_to_dict(value, _INPUT_KEY[key], keep_profiles)
+        elif isinstance(_LINK[key], Sub):
+            value = _table_to_dict(value, _LINK[key])
+        if value is not None:
+            out[key] = _plain(value)
+    return out
+
+
+def _table_to_dict(obj: Any, sub: Sub) -> Any:
+    if not isinstance(obj, sub.factory):
+        return obj  # left for the reader to judge
+    return {key: _plain(getattr(obj, key)) for key in sub.schema}
+
+
+def _coordinate_to_dict(c: Any, input_key: str, keep_profiles: bool) -> Any:
+    """A coordinate's table; fields its mode does not use are written only when
+    set, so that validation flags them."""
+    if not isinstance(c, Coordinate):
+        return c
+
+    def profile(p):
+        return p if keep_profiles or not isinstance(p, Profile) else p.to_dict()
+
+    out: dict[str, Any] = {"mode": c.mode}
+    if c.mode == "prescribed" and isinstance(c.profile, Profile) and not keep_profiles:
+        out.update(c.profile.to_dict())
+    elif c.profile is not None:
+        out["profile"] = profile(c.profile)
+    if c.mode in ("free", "locked") or c.initial != 0.0:
+        out["initial"] = c.initial
+    if c.mode == "free" or c.initial_rate != 0.0:
+        out["initial_rate"] = c.initial_rate
+    if c.input is not None:
+        out[input_key] = profile(c.input)
+    return out
+
+
+def _plain(value: Any) -> Any:
+    """Tuples become lists, as TOML arrays read back."""
+    if isinstance(value, tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    return value
