@@ -320,7 +320,7 @@ def _set(path, value):
 
 RULES = [
     # (test id, mutation, path that must be reported, fragment of its message)
-    ("unknown top-level key", _set("colour", "red"), "colour", "allowed keys here are name, gravity, link"),
+    ("unknown top-level key", _set("colour", "red"), "colour", "allowed keys here are name, gravity, simulate, link"),
     ("unknown link key suggests", _set("link[0].lenght", 1.0), "link[0].lenght", 'did you mean "length"'),
     ("unknown body key", _set("link[0].body.moment", 1.0), "link[0].body.moment", "mass, com, inertia"),
     ("wrong type string mass", _set("link[0].body.mass", "heavy"), "link[0].body.mass", "expected a number"),

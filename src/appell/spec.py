@@ -247,13 +247,29 @@ class Link:
 
 
 @dataclass
+class Simulation:
+    """Defaults of ``appell simulate`` (the ``[simulate]`` table): end time ``t_end`` (s),
+    integrator ``method`` (a scipy ``solve_ivp`` method or ``"RK4"``), tolerances, the
+    fixed step ``dt`` (s) of RK4 and the number of output ``samples``."""
+
+    t_end: float = 1.0
+    method: str = "RK45"
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    dt: float = 1e-3
+    samples: int = 501
+
+
+@dataclass
 class Spec:
     """A manipulator: its ``name`` (an identifier, used for the generated code),
-    the ``links`` from the base out, and ``gravity`` (m/s^2, base frame)."""
+    the ``links`` from the base out, ``gravity`` (m/s^2, base frame) and the
+    ``simulate`` defaults (not compiled in)."""
 
     name: str
     links: list[Link]
     gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
+    simulate: Simulation = field(default_factory=Simulation)
 
     @classmethod
     def from_toml(cls, path: str | PathLike) -> Spec:
@@ -293,7 +309,7 @@ class Spec:
         problems = Problems()
         checked = _read_spec(problems, _spec_to_dict(self, keep_profiles=True))
         problems.raise_if_any()
-        self.name, self.gravity = checked.name, checked.gravity
+        self.name, self.gravity, self.simulate = checked.name, checked.gravity, checked.simulate
         links = self.links if isinstance(self.links, list) else []
         if len(links) == len(checked.links) and all(isinstance(x, Link) for x in links):
             for mine, theirs in zip(links, checked.links):
@@ -580,9 +596,20 @@ def _massless(link: Link) -> bool:
     return body.mass == 0.0 and payload.mass == 0.0 and not any(body.inertia) and not any(payload.inertia)
 
 
+METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA", "RK4")
+_SIMULATE = {
+    "t_end": Number(1.0, lower=0.0, strict=True),
+    "method": Choice(METHODS, "RK45"),
+    "rtol": Number(1e-8, lower=0.0, strict=True),
+    "atol": Number(1e-10, lower=0.0, strict=True),
+    "dt": Number(1e-3, lower=0.0, strict=True),
+    "samples": Integer(501, lower=2),
+}
+
 _SPEC = {
     "name": Identifier(),
     "gravity": Vector(3, (0.0, 0.0, -9.81)),
+    "simulate": Sub(_SIMULATE, Simulation, optional=False),
     "link": Using(_read_links, REQUIRED, missing_fix="add at least one [[link]] table"),
 }
 
@@ -591,7 +618,7 @@ def _read_spec(problems: Problems, value: Any) -> Spec | None:
     values = read_table(problems, value, "", _SPEC)
     if values is None:
         return None
-    return Spec(name=values["name"], links=values["link"], gravity=values["gravity"])
+    return Spec(name=values["name"], links=values["link"], gravity=values["gravity"], simulate=values["simulate"])
 
 
 # --------------------------------------------------------------------------
@@ -603,7 +630,8 @@ def _spec_to_dict(spec: Spec, keep_profiles: bool) -> dict:
     links = spec.links
     if isinstance(links, (list, tuple)):
         links = [_link_to_dict(link, keep_profiles) for link in links]
-    return {"name": spec.name, "gravity": _plain(spec.gravity), "link": links}
+    simulate = _table_to_dict(spec.simulate, _SPEC["simulate"])
+    return {"name": spec.name, "gravity": _plain(spec.gravity), "simulate": simulate, "link": links}
 
 
 def _link_to_dict(link: Any, keep_profiles: bool) -> Any:

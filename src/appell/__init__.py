@@ -1,0 +1,24 @@
+"""appell: equations of motion of flexible manipulators, derived symbolically, run compiled.
+
+    import appell
+    spec = appell.Spec.from_toml("examples/two_link_rp.toml")
+    model = appell.build(spec)            # derives, emits C, compiles once; cached
+    result = appell.simulate(model, (0.0, 2.0))
+
+Loading and running a model that is already built does not import sympy.
+"""
+
+__version__ = "0.1.0"
+
+from .errors import AppellError, BuildError, SpecError  # noqa: E402
+from .models import Model, build  # noqa: E402
+from .profiles import Constant, Cycloidal, FromCallable, Quintic, Sine, Table  # noqa: E402
+from .results import Result  # noqa: E402
+from .simulate import simulate  # noqa: E402
+from .spec import Body, Coordinate, Link, Material, Offset, Payload, Section, Spec  # noqa: E402
+
+__all__ = [
+    "AppellError", "BuildError", "SpecError", "Model", "build", "simulate", "Result",
+    "Spec", "Link", "Coordinate", "Offset", "Body", "Material", "Section", "Payload",
+    "Constant", "Cycloidal", "Quintic", "Sine", "Table", "FromCallable",
+]

@@ -1,0 +1,135 @@
+"""Command line: ``appell build|simulate|info|bench SPEC``."""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from .errors import AppellError
+
+
+def _say(msg: str) -> None:
+    print(f"[appell] {msg}", file=sys.stderr, flush=True)
+
+
+def _load(args):
+    from .models import build
+    from .spec import Spec
+
+    spec = Spec.from_toml(args.spec)
+    return spec, build(spec, formulation=args.formulation, progress=_say)
+
+
+def cmd_build(args) -> int:
+    _, model = _load(args)
+    print(f"{model.name}: {model.module_file}")
+    return 0
+
+
+def cmd_info(args) -> int:
+    from .build import cache_dir
+
+    spec, model = _load(args)
+    print(f"model        {model.name} ({model.formulation}, {len(spec.links)} links)")
+    print(f"compiled     {model.module_file}")
+    print(f"cache        {cache_dir()}")
+    print(f"free         {', '.join(model.q_names) or '(none)'}")
+    print(f"prescribed   {', '.join(model.prescribed_names) or '(none)'}")
+    print(f"points       {', '.join(model.point_names)}")
+    print("operations   (after CSE)")
+    for name, ops in model.ops.items():
+        total = sum(ops.values())
+        detail = ", ".join(f"{k} {v}" for k, v in ops.items())
+        print(f"  {name:<18} {total:>7}  ({detail})")
+    print("parameters")
+    for name in model.param_names:
+        print(f"  {name:<28} {model.default_params[name]: .10g}")
+    return 0
+
+
+def cmd_simulate(args) -> int:
+    from .simulate import simulate
+
+    spec, model = _load(args)
+    sim = spec.simulate
+    method = args.method or sim.method
+    t_end = args.t_end if args.t_end is not None else sim.t_end
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    _say(f"simulating {t_end:g} s with {method} ...")
+    result = simulate(
+        model, (0.0, t_end), method=method, rtol=args.rtol or sim.rtol, atol=args.atol or sim.atol,
+        dt=args.dt or sim.dt, samples=args.samples or sim.samples, progress=_say,
+    )
+    csv_path = result.to_csv(out / f"{model.name}.csv")
+    png_path = out / f"{model.name}.png"
+    result.plot(png_path)
+    T, V = result.energy()
+    print(f"{model.name}: {len(result)} samples to t = {result.t[-1]:g} s")
+    for n in model.q_names + model.prescribed_names:
+        v = result[n]
+        print(f"  {n:<20} start {v[0]: .6g}  end {v[-1]: .6g}  min {v.min(): .6g}  max {v.max(): .6g}")
+    print(f"  energy T+V: start {T[0] + V[0]: .8g} J, end {T[-1] + V[-1]: .8g} J")
+    print(f"wrote {csv_path}")
+    print(f"wrote {png_path}")
+    return 0
+
+
+def cmd_bench(args) -> int:
+    root = Path.cwd()
+    if not (root / "benchmarks" / "__main__.py").exists():
+        raise AppellError("appell bench runs the benchmark suite of a source checkout; run it from the repository root")
+    cmd = [sys.executable, "-m", "benchmarks", "--out", args.out] + (["--quick"] if args.quick else [])
+    return subprocess.call(cmd, cwd=root)
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="appell", description=__doc__)
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    def with_spec(name, help_):
+        p = sub.add_parser(name, help=help_)
+        p.add_argument("spec", help="spec file (TOML)")
+        p.add_argument("--formulation", default="gibbs-appell", help="derivation (default gibbs-appell)")
+        return p
+
+    with_spec("build", "derive, emit and compile (cached)").set_defaults(fn=cmd_build)
+    with_spec("info", "coordinates, parameters, op counts, cache path").set_defaults(fn=cmd_info)
+    p = with_spec("simulate", "simulate and write CSV and a PNG of coordinates and tip paths")
+    p.add_argument("--t-end", type=float, help="end time in s (default: the spec's [simulate] t_end)")
+    p.add_argument("--method", help="solve_ivp method or RK4")
+    p.add_argument("--rtol", type=float)
+    p.add_argument("--atol", type=float)
+    p.add_argument("--dt", type=float, help="RK4 step in s")
+    p.add_argument("--samples", type=int, help="output samples")
+    p.add_argument("--out", default="out", help="output directory (default ./out)")
+    p.set_defaults(fn=cmd_simulate)
+    p = sub.add_parser("bench", help="run the benchmark suite (from a source checkout)")
+    p.add_argument("--quick", action="store_true")
+    p.add_argument("--out", default="bench-out")
+    p.set_defaults(fn=cmd_bench)
+    return ap
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
+    start = time.perf_counter()
+    try:
+        code = args.fn(args)
+    except AppellError as exc:
+        print(f"appell: error: {exc}", file=sys.stderr)
+        if getattr(exc, "log", ""):
+            print("(the full compiler log is in the exception's .log; see the build directory above)", file=sys.stderr)
+        return 2
+    except FileNotFoundError as exc:
+        print(f"appell: error: {exc.filename}: no such file; fix: give the path of a spec file", file=sys.stderr)
+        return 2
+    _say(f"done in {time.perf_counter() - start:.1f} s")
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,142 @@
+"""Simulation results: named access, derived quantities, CSV and plots."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+
+class Result:
+    """States at the output times, with the model that made them.
+
+    ``result["arm.q"]`` is a coordinate over time (free or prescribed),
+    ``result["arm.q_dot"]`` its rate; ``result.t``, ``result.x`` (samples x states);
+    :meth:`energy`, :meth:`points` and :meth:`efforts` evaluate the model along
+    the trajectory.
+    """
+
+    def __init__(self, model, t, x, p, stats=None):
+        self.model = model
+        self.t = np.asarray(t, dtype=float)
+        self.x = np.asarray(x, dtype=float)
+        self.p = np.asarray(p, dtype=float)
+        self.stats = stats or {}
+        self._cache = {}
+
+    def __len__(self):
+        return len(self.t)
+
+    def __repr__(self):
+        return f"<appell.Result {self.model.name}: {len(self.t)} samples, t = {self.t[0]:g}..{self.t[-1]:g} s>"
+
+    @property
+    def names(self):
+        """Every column :meth:`__getitem__` knows."""
+        pr = self.model.prescribed_names
+        return self.model.x_names + pr + [n + "_dot" for n in pr]
+
+    def __getitem__(self, name):
+        m = self.model
+        if name in m.x_names:
+            return self.x[:, m.x_names.index(name)]
+        base, rate = (name[:-4], 1) if name.endswith("_dot") else (name, 0)
+        if base in m.prescribed_names:
+            return self.prescribed()[:, rate * len(m.prescribed_names) + m.prescribed_names.index(base)]
+        raise KeyError(f"{name!r} is not a result column; known: {', '.join(self.names)}")
+
+    @property
+    def q(self):
+        return self.x[:, : len(self.model.q_names)]
+
+    @property
+    def qd(self):
+        return self.x[:, len(self.model.q_names) :]
+
+    def _along(self, key, fn):
+        if key not in self._cache:
+            self._cache[key] = np.array([fn(t, x) for t, x in zip(self.t, self.x)])
+        return self._cache[key]
+
+    def prescribed(self):
+        """``[q_p, q_p_dot, q_p_ddot]`` of the prescribed coordinates per sample."""
+        return self._along("prescribed", lambda t, x: self.model.prescribed(t))
+
+    def energy(self):
+        """``(kinetic, potential)`` arrays (J)."""
+        e = self._along("energy", lambda t, x: self.model.energy(t, x, self.p))
+        return e[:, 0], e[:, 1]
+
+    def points(self):
+        """Dict of point name -> (samples x 3) base-frame positions (m)."""
+        flat = self._along("points", lambda t, x: self.model._c.points(t, x, self.model.prescribed(t), self.p))
+        return {n: flat[:, 3 * k : 3 * k + 3] for k, n in enumerate(self.model.point_names)}
+
+    def efforts(self):
+        """Generalised forces over ``model.effort_names`` per sample: the applied inputs on the
+        free coordinates and the drive forces realising the prescribed ones."""
+        m = self.model
+        nq = len(m.q_names)
+
+        def one(t, x):
+            qdd = m.rhs(t, x, self.p)[nq:]
+            return m.inverse_dynamics(t, x[:nq], x[nq:], qdd, self.p)
+
+        return self._along("efforts", one)
+
+    def to_csv(self, path, points=True):
+        """Write time, states, prescribed coordinates, energies, efforts (``<coordinate>.effort``:
+        applied input on a free coordinate, drive force or torque on a prescribed one) and,
+        optionally, points (``<point>_x`` ...)."""
+        path = Path(path)
+        T, V = self.energy()
+        cols = {"t": self.t}
+        cols.update((n, self[n]) for n in self.names)
+        cols["kinetic_energy"], cols["potential_energy"] = T, V
+        efforts = self.efforts()
+        cols.update((f"{n}.effort", efforts[:, k]) for k, n in enumerate(self.model.effort_names))
+        if points:
+            for name, xyz in self.points().items():
+                for k, axis in enumerate("xyz"):
+                    cols[f"{name}_{axis}"] = xyz[:, k]
+        with path.open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(cols)
+            w.writerows(np.column_stack(list(cols.values())).tolist())
+        return path
+
+    def plot(self, path=None):
+        """Coordinates over time and the tip paths in 3D; saved to ``path`` if given."""
+        import matplotlib
+
+        if path is not None:
+            matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        m = self.model
+        coords = m.q_names + m.prescribed_names
+        fig = plt.figure(figsize=(11, 4.5))
+        ax = fig.add_subplot(1, 2, 1)
+        for n in coords:
+            ax.plot(self.t, self[n], label=n)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("coordinate [rad or m]")
+        ax.grid(True, alpha=0.3)
+        if coords:
+            ax.legend(fontsize=8)
+        ax3 = fig.add_subplot(1, 2, 2, projection="3d")
+        for name, xyz in self.points().items():
+            if name.endswith(".tip"):
+                ax3.plot(xyz[:, 0], xyz[:, 1], xyz[:, 2], label=name)
+        ax3.set_xlabel("x [m]")
+        ax3.set_ylabel("y [m]")
+        ax3.set_zlabel("z [m]")
+        ax3.legend(fontsize=8)
+        ax3.set_title("tip paths (base frame)")
+        fig.suptitle(m.name)
+        fig.tight_layout()
+        if path is not None:
+            fig.savefig(path, dpi=110)
+            plt.close(fig)
+        return fig

@@ -1,0 +1,94 @@
+"""Time integration of a built model: scipy's ``solve_ivp`` or a fixed-step RK4."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .errors import AppellError
+from .results import Result
+
+SCIPY_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+
+
+def _rhs_function(model, p, inputs):
+    """``f(t, x)`` for the integrator, with parameters resolved once."""
+    pvec = model.params(p)
+    if callable(inputs) and not isinstance(inputs, dict):
+        return lambda t, x: model.rhs(t, x, pvec, inputs(t, x))
+    m = model.with_inputs(inputs) if inputs else model
+    if p is None:
+        return m.rhs
+    return lambda t, x: m.rhs(t, x, pvec)
+
+
+def rk4(f, t_span, x0, dt, t_eval=None):
+    """Classical fixed-step Runge–Kutta of order 4; the last step is shortened to end at ``t_span[1]``.
+
+    Returns ``(t, x)`` at every step, or interpolated (cubic Hermite) at ``t_eval``.
+    """
+    t0, t1 = map(float, t_span)
+    n = max(int(np.ceil((t1 - t0) / dt - 1e-9)), 1)
+    ts = np.minimum(t0 + dt * np.arange(n + 1), t1)
+    xs = np.empty((n + 1, len(x0)))
+    ds = np.empty_like(xs)
+    x = np.array(x0, dtype=float)
+    for k in range(n):
+        t, h = ts[k], ts[k + 1] - ts[k]
+        k1 = f(t, x)
+        xs[k], ds[k] = x, k1
+        k2 = f(t + h / 2, x + h / 2 * k1)
+        k3 = f(t + h / 2, x + h / 2 * k2)
+        k4 = f(t + h, x + h * k3)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        if not np.all(np.isfinite(x)):
+            raise AppellError(f"RK4 diverged at t={ts[k + 1]:.6g}; take a smaller dt (now {dt:g} s)")
+    xs[n], ds[n] = x, f(ts[n], x)
+    if t_eval is None:
+        return ts, xs
+    from scipy.interpolate import CubicHermiteSpline
+
+    return np.asarray(t_eval, float), CubicHermiteSpline(ts, xs, ds, axis=0)(t_eval)
+
+
+def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, t_eval=None, dt=None,
+             rtol=1e-8, atol=1e-10, samples=None, progress=None, **options) -> Result:
+    """Integrate ``model`` over ``t_span = (t0, t1)`` (s) from ``x0`` (default: the spec's initial state).
+
+    ``p`` overrides parameters (dict) or gives the full vector; ``inputs`` replaces
+    the spec's inputs: a dict of coordinate name -> profile, number or ``f(t)``, or a
+    callable ``u(t, x)`` returning the generalised forces of every free coordinate.
+    ``method`` is any ``solve_ivp`` method or ``"RK4"`` (fixed step ``dt``, s).
+    Output at ``t_eval``, or ``samples`` evenly spaced times (default 501, or every
+    RK4 step when ``dt`` is given and neither is). Other ``options`` go to ``solve_ivp``.
+    """
+    t_span = tuple(float(t) for t in t_span)
+    if len(t_span) != 2 or not t_span[1] > t_span[0]:
+        raise AppellError(f"t_span: expected (t0, t1) with t1 > t0, got {t_span}")
+    x0 = model.x0.copy() if x0 is None else np.asarray(x0, dtype=float)
+    if x0.shape != (len(model.x_names),):
+        raise AppellError(f"x0: expected {len(model.x_names)} values over model.x_names, got shape {x0.shape}")
+    if t_eval is None and (samples is not None or method != "RK4" or dt is None):
+        t_eval = np.linspace(*t_span, samples or 501)
+    f = _rhs_function(model, p, inputs)
+    start = time.perf_counter()
+    if not model.q_names:  # everything prescribed: the motion is known, nothing to integrate
+        t, x = np.asarray(t_eval, float), np.zeros((len(t_eval), 0))
+        stats = {"nfev": 0}
+    elif method == "RK4":
+        t, x = rk4(f, t_span, x0, dt or 1e-3, t_eval)
+        stats = {"nfev": 4 * int(np.ceil((t_span[1] - t_span[0]) / (dt or 1e-3)))}
+    elif method in SCIPY_METHODS or isinstance(method, type):
+        sol = solve_ivp(f, t_span, x0, method=method, t_eval=t_eval, rtol=rtol, atol=atol, **options)
+        if not sol.success:
+            raise AppellError(f"integration failed at t={sol.t[-1]:.6g}: {sol.message}")
+        t, x = sol.t, sol.y.T
+        stats = {"nfev": int(sol.nfev), "njev": int(sol.njev), "message": sol.message}
+    else:
+        raise AppellError(f"method {method!r} is not known; use one of {', '.join(SCIPY_METHODS)} or 'RK4'")
+    stats["seconds"] = time.perf_counter() - start
+    if progress:
+        progress(f"integrated {t_span[1] - t_span[0]:g} s in {stats['seconds']:.2f} s ({stats['nfev']} rhs calls)")
+    return Result(model, t, x, model.params(p), stats)

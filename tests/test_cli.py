@@ -1,0 +1,57 @@
+"""The command line on the shipped examples, and its errors for bad specs."""
+
+import csv
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "appell.cli", *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd)
+
+
+def test_simulate_writes_csv_and_png(tmp_path):
+    out = tmp_path / "out"
+    r = run("simulate", ROOT / "examples" / "cylindrical_arm.toml", "--out", out)
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader((out / "cylindrical_arm.csv").open()))
+    assert len(rows) == 301
+    # prescribed cycloidal motions end where the spec says
+    assert float(rows[-1]["column.eta"]) == pytest.approx(0.5)
+    assert float(rows[-1]["arm.q"]) == pytest.approx(np.pi)
+    # at rest at t = 0 the column carries the weight of the beam and the payload
+    mass = 2700.0 * 7.5e-4 * 1.4 + 0.15
+    assert float(rows[0]["column.eta.effort"]) == pytest.approx(mass * 9.81, rel=1e-12)
+    png = (out / "cylindrical_arm.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+
+
+def test_info_lists_coordinates_parameters_and_op_counts():
+    r = run("info", ROOT / "examples" / "two_link_rp.toml")
+    assert r.returncode == 0, r.stderr
+    assert "shoulder.q, arm.q" in r.stdout
+    assert "arm.eta" in r.stdout
+    assert "inverse_dynamics" in r.stdout and "arm.payload_mass" in r.stdout
+
+
+def test_bad_spec_gives_one_clear_error_and_no_traceback(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(
+        'name = "bad"\n[[link]]\nname = "a"\njoint = "RX"\nbody = { mass = -1.0 }\nfront_lenght = 0.3\n'
+    )
+    r = run("simulate", bad, "--out", tmp_path)
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr
+    for fragment in ("bad.toml", "link[0].joint", "link[0].body.mass", "link[0].front_lenght", "fix:"):
+        assert fragment in r.stderr
+
+
+def test_missing_spec_file_is_a_clear_error(tmp_path):
+    r = run("build", tmp_path / "nope.toml")
+    assert r.returncode == 2 and "Traceback" not in r.stderr and "nope.toml" in r.stderr

@@ -1,0 +1,47 @@
+"""The committed C of the presets is what the generator emits now, byte for byte."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import appell
+from appell.models import model_id, module_name
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_generated_presets_match_the_generator():
+    from appell.codegen.regenerate import compare
+
+    problems = compare(ROOT)
+    assert not problems, "generated/ is stale; run `python -m appell.codegen.regenerate`:\n" + "\n".join(problems)
+
+
+def test_emission_is_identical_under_another_hash_seed():
+    from appell.codegen.regenerate import expected
+
+    spec_path = ROOT / "examples" / "two_link_rp.toml"
+    code = (
+        "import sys, hashlib; from appell.spec import Spec; from appell.models import generate_sources;"
+        f"files, _ = generate_sources(Spec.from_toml({str(spec_path)!r}));"
+        "print(hashlib.sha256(''.join(files[k] for k in sorted(files)).encode()).hexdigest())"
+    )
+    digests = {
+        subprocess.run([sys.executable, "-c", code], env={"PYTHONHASHSEED": seed, "PATH": ""}, capture_output=True,
+                       text=True, check=True).stdout.strip()
+        for seed in ("1", "2")
+    }
+    assert len(digests) == 1
+
+
+def test_generated_header_is_stamped():
+    spec = appell.Spec.from_toml(ROOT / "examples" / "two_link_rp.toml")
+    name = module_name(spec)
+    header = (ROOT / "generated" / name / f"{name}.h").read_text()
+    assert "Do not edit" in header
+    assert f"appell {appell.__version__}" in header
+    assert "spec hash (topology)" in header
+    for fn in ("mass_matrix", "forcing", "inverse_dynamics", "rhs", "energy", "points"):
+        assert f" {fn} " in header or f" {fn}  " in header
+    pyx = (ROOT / "generated" / name / f"{name}.pyx").read_text()
+    assert model_id(spec) in pyx
