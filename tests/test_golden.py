@@ -18,7 +18,6 @@ def test_generated_presets_match_the_generator():
 
 
 def test_emission_is_identical_under_another_hash_seed():
-    from appell.codegen.regenerate import expected
 
     spec_path = ROOT / "examples" / "two_link_rp.toml"
     code = (

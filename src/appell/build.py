@@ -375,6 +375,21 @@ def _build_locked(root, tag, target, module_name, sources, key, say) -> None:
         lock.release()
 
 
+def load_built(module_name: str, directory: Path) -> types.ModuleType:
+    """Load the extension ``module_name`` built earlier into ``directory`` (once per process)."""
+    directory = Path(directory)
+    with _PROCESS_LOCK:
+        for (name, _), module in _LOADED.items():
+            if name == module_name and Path(module.__file__).parent == directory:
+                return module
+        if not _is_complete(directory, module_name):
+            raise BuildError(f"{directory} holds no complete build of {module_name}")
+        module = _load(module_name, directory)
+        key = (directory / _COMPLETE).read_text(encoding="utf-8").strip()
+        _LOADED[(module_name, key)] = module
+        return module
+
+
 def load_preset(module_name: str) -> types.ModuleType | None:
     """The preset extension ``appell._presets.<module_name>`` shipped in the wheel, or None."""
     full = f"appell._presets.{module_name}"

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .build import _load, cache_dir, compile_module, load_preset
+from .build import cache_dir, compile_module, load_built, load_preset
 from .errors import AppellError, SpecError
 from .layout import Layout, default_params
 from .profiles import Constant, as_profile
@@ -80,8 +80,8 @@ def _load_indexed(name: str, mid: str):
     path = _index_path(name, mid)
     try:
         entry = json.loads(path.read_text())
-        module = _load(name, Path(entry["directory"]))
-    except (OSError, ValueError, KeyError, ImportError):
+        module = load_built(name, Path(entry["directory"]))
+    except (OSError, ValueError, KeyError, ImportError, AppellError):
         return None
     return module if getattr(module, "MODEL_ID", None) == mid else None
 

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from appell.errors import SpecError
-from appell.profiles import (
+from appell._checks import (
     INVALID,
     OMIT,
     REQUIRED,
@@ -37,16 +37,14 @@ from appell.profiles import (
     Integer,
     Number,
     Problems,
-    Profile,
     Using,
     Vector,
     is_sequence,
     join,
-    read_profile,
-    read_profile_table,
     read_table,
     show,
 )
+from appell.profiles import Profile, read_profile, read_profile_table
 
 __all__ = [
     "Offset",
