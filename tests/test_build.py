@@ -1,4 +1,4 @@
-"""Build and cache of compiled extensions (appell.build).
+"""Build and cache of compiled extensions (appell.extensions).
 
 A tiny hand-written Cython wrapper around a C function that adds two doubles
 stands in for a generated model, so these tests exercise only the build
@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from appell import build
+from appell import extensions as build
 from appell.errors import BuildError
 
 SRC = str(Path(build.__file__).resolve().parents[1])
@@ -110,7 +110,7 @@ def test_builds_loads_and_reuses_the_cache(cache, tmp_path):
     # a new process loads the cached binary without compiling
     stamp = (target / "build.json").stat().st_mtime_ns
     out = run_python(
-        "from appell import build\n"
+        "from appell import extensions as build\n"
         "from test_sources import sources\n"
         "msgs = []\n"
         "m = build.compile_module('adder_basic', sources, progress=msgs.append)\n"
@@ -168,7 +168,7 @@ def test_rejects_bad_source_sets(cache):
 
 def _build_in_child(cache_root, barrier, queue):
     os.environ["APPELL_CACHE"] = cache_root
-    from appell import build as child_build
+    from appell import extensions as child_build
 
     messages = []
     barrier.wait()
@@ -217,7 +217,7 @@ def test_load_preset_missing_returns_none():
 
 def test_importing_build_does_not_import_sympy(tmp_path):
     out = run_python(
-        "import appell.build, sys; assert 'sympy' not in sys.modules; print('ok')",
+        "import appell.extensions, sys; assert 'sympy' not in sys.modules; print('ok')",
         tmp_path / "cache",
         cwd=tmp_path,
     )

@@ -30,7 +30,7 @@ def cmd_build(args) -> int:
 
 
 def cmd_info(args) -> int:
-    from .build import cache_dir
+    from .extensions import cache_dir
 
     spec, model = _load(args)
     print(f"model        {model.name} ({model.formulation}, {len(spec.links)} links)")

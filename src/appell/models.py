@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .build import cache_dir, compile_module, load_built, load_preset
+from .extensions import cache_dir, compile_module, load_built, load_preset
 from .errors import AppellError, SpecError
 from .layout import Layout, default_params
 from .profiles import Constant, as_profile
