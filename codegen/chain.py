@@ -2,10 +2,9 @@
 
 Link ``i`` hangs from the tip frame of link ``i-1`` (the base frame for the
 first link). Its collar frame is that tip frame moved by the constant offset
-``(d_i, R_off_i)`` and turned by ``q_i`` about z: ``R_i = R_off_i Rz(q_i)``. The
-material frame, where the link's bodies sit, is the collar frame slid by
-``eta_i`` along x; the tip frame is the material frame moved by the front length
-``l0_i`` along x. All vectors of link ``i`` are written in its own frame.
+``(d_i, R_off_i)`` and turned by ``q_i`` about z: ``R_i = R_off_i Rz(q_i)``.
+Where the tip frame sits relative to the collar is the link model's business
+(:mod:`.links`). All vectors of link ``i`` are written in its own frames.
 """
 
 from __future__ import annotations
@@ -14,19 +13,17 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from .vectors import E_X, E_Z, ONE, ZERO, ZERO3, add, column, scale
+from .vectors import ONE, ZERO, add, column, scale
 
 
 @dataclass
 class JointCoordinate:
-    """One coordinate of a link with its motion screw at the material origin."""
+    """One coordinate of a link: its layout entry and its symbols (or prescribed values)."""
 
     info: object  # appell.layout.CoordinateInfo
     q: sp.Expr
     qd: sp.Expr
     qdd: sp.Expr
-    v: tuple  # partial velocity of the material origin, link frame
-    w: tuple  # partial angular velocity, link frame
 
 
 @dataclass
@@ -40,14 +37,9 @@ class LinkFrame:
     etad: sp.Expr
     etadd: sp.Expr
     R: tuple  # rows of the rotation collar frame -> parent tip frame
-    r: tuple  # collar origin from the parent's material origin, parent frame
-    l0: sp.Expr  # front length
-    coordinates: list
-
-    @property
-    def child_origin(self):
-        """The material origin of this link from the parent's material origin, parent frame."""
-        return add(self.r, scale(self.eta, column(self.R, 0)))
+    d: tuple  # collar origin in the parent's tip frame (the constant offset)
+    l0: sp.Expr  # front length at eta = 0
+    coordinates: list  # revolute first, then the internal ones (eta, modal)
 
 
 def build_chain(spec, layout, symbols, b):
@@ -57,12 +49,12 @@ def build_chain(spec, layout, symbols, b):
     by_link = {}
     for c in layout.coordinates:
         by_link.setdefault(c.link, []).append(c)
-    prev_l0 = ZERO
     for i, link in enumerate(spec.links):
         n = link.name
         sym = {"q": (ZERO, ZERO, ZERO), "eta": (ZERO, ZERO, ZERO)}
         for c in by_link.get(i, []):
-            sym[c.kind] = symbols.coordinate[c.name]
+            if c.kind in sym:
+                sym[c.kind] = symbols.coordinate[c.name]
         (q, qd, qdd), (eta, etad, etadd) = sym["q"], sym["eta"]
         Roff = tuple(tuple(p[f"{n}.offset_R{r}{s}"] for s in (1, 2, 3)) for r in (1, 2, 3))
         if q == 0:
@@ -75,18 +67,12 @@ def build_chain(spec, layout, symbols, b):
             cols = (b.vec(col0, f"{n}_Rc1"), b.vec(col1, f"{n}_Rc2"), column(Roff, 2))
             R = tuple(tuple(cols[j][i2] for j in range(3)) for i2 in range(3))
         d = (p[f"{n}.offset_x"], p[f"{n}.offset_y"], p[f"{n}.offset_z"])
-        r = b.vec((prev_l0 + d[0], d[1], d[2]), f"{n}_r")
         coords = []
         for c in by_link.get(i, []):
             cq_, cqd, cqdd = symbols.coordinate[c.name]
-            if c.kind == "q":
-                v, w = (ZERO, eta, ZERO), E_Z
-            else:
-                v, w = E_X, ZERO3
-            coords.append(JointCoordinate(c, cq_, cqd, cqdd, v, w))
+            coords.append(JointCoordinate(c, cq_, cqd, cqdd))
         l0 = p[f"{n}.front_length"]
-        frames.append(LinkFrame(i, n, q, qd, qdd, eta, etad, etadd, R, r, l0, coords))
-        prev_l0 = l0
+        frames.append(LinkFrame(i, n, q, qd, qdd, eta, etad, etadd, R, d, l0, coords))
     return frames
 
 

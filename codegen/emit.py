@@ -119,7 +119,7 @@ def functions(eom, prefix: str) -> list[Function]:
         Function(f"{prefix}_energy", f"{common}, double *energy",
                  [("energy[0]", eom.kinetic_energy), ("energy[1]", eom.potential_energy)], "kinetic, potential energy"),
         Function(f"{prefix}_points", f"{common}, double *points",
-                 [(f"points[{k}]", e) for k, e in enumerate(eom.points)], "base-frame positions, 3 per point"),
+                 [(f"points[{k}]", e) for k, e in enumerate(eom.points)], "base-frame positions, 3 per point, then local tip deflections"),
     ]
 
 
@@ -167,37 +167,40 @@ def emit(eom, module_name: str) -> tuple[dict, dict]:
         spec_hash=stamp["spec_hash"],
         nq=nq,
         npr=lay.npr,
-        np=len(lay.param_names),
+        np=len(eom.param_names),
         npoints=len(lay.point_names),
+        ndeflections=len(lay.deflection_names),
         neffort=len(lay.effort_names),
         op_lines=op_lines,
-        layout_comment=_layout_comment(lay),
+        layout_comment=_layout_comment(lay, eom.param_names),
     )
     body = {f"body_{e.name[len(prefix) + 1:]}": e.body for e in emitted}
     header = _template("model.h.tmpl").substitute(subs)
-    source = _template("model.c.tmpl").substitute(subs, **body, names_array=_c_strings(lay.param_names))
+    source = _template("model.c.tmpl").substitute(subs, **body, names_array=_c_strings(eom.param_names))
     c_hash = hashlib.sha256(source.encode()).hexdigest()
     pyx = _template("model.pyx.tmpl").substitute(
         subs,
         source_hash=c_hash,
         model_id=eom.notes.get("model_id", ""),
-        param_names=_py_tuple(lay.param_names),
+        param_names=_py_tuple(eom.param_names),
         q_names=_py_tuple(lay.q_names),
         prescribed_names=_py_tuple(lay.prescribed_names),
         point_names=_py_tuple(lay.point_names),
+        deflection_names=_py_tuple(lay.deflection_names),
         ops_repr=repr(ops),
     )
     files = {f"{module_name}.c": source, f"{module_name}.h": header, f"{module_name}.pyx": pyx}
     return files, {"ops": ops, "stamp": stamp}
 
 
-def _layout_comment(lay) -> str:
+def _layout_comment(lay, param_names) -> str:
     rows = [" * x   = [q, q_dot], q = " + (", ".join(lay.q_names) or "(none)")]
     rows.append(" * pr  = [q_p, q_p_dot, q_p_ddot], q_p = " + (", ".join(lay.prescribed_names) or "(none)"))
     rows.append(" * u   = generalised forces on q; tau = " + (", ".join(lay.effort_names) or "(none)"))
-    rows.append(" * points = " + (", ".join(lay.point_names)))
+    rows.append(" * points = " + (", ".join(lay.point_names)) + " (3 each), then the local deflections "
+                + (", ".join(lay.deflection_names) or "(none)"))
     rows.append(" * p:")
-    rows += [f" *   p[{k}] {n}" for k, n in enumerate(lay.param_names)]
+    rows += [f" *   p[{k}] {n}" for k, n in enumerate(param_names)]
     return "\n".join(rows)
 
 

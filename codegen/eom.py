@@ -34,6 +34,11 @@ class EquationsOfMotion:
     seconds: float = 0.0
     notes: dict = field(default_factory=dict)
 
+    @property
+    def param_names(self):
+        """Runtime parameters: the layout's physical ones, then the shape integrals the derivation used."""
+        return list(self.symbols.p)
+
     def expand(self, expr):
         """``expr`` with every intermediate substituted."""
         subs = {}

@@ -1,23 +1,27 @@
 """Recursive Gibbs–Appell equations with 3x3 rotations.
 
-The Gibbs function is the sum of the links' ``S_i(a_i, alpha_i, w_i)``
-(:mod:`.bodies`). The accelerations of link ``i``, ``A_i = (a_i, alpha_i)`` at its
-material origin, are affine in the accelerations of the coordinates, and for a
-coordinate ``k`` of link ``j <= i`` the partial acceleration is the motion
-screw ``s_k`` of that joint carried out to link ``i``. Hence
+The Gibbs function is the sum of the links' own ``S_i`` (:mod:`.links`: rigid
+bodies, beam sections) and their payloads. Everything outboard of a link's
+tip frame moves, for that link's coordinates, as a rigid body attached to the
+tip frame: the partial accelerations of a coordinate ``k`` of link ``j`` at
+any outboard mass point are the motion screw ``s_k`` of link ``j``'s tip frame
+carried outwards (for the revolute coordinate: the screw of the collar).
+Hence
 
-    dS/dq_ddot_k = sum_{i >= j} (dA_i/dq_ddot_k) . dS_i/dA_i = s_k . W_j,
+    dS/dq_ddot_k = dS_j/dq_ddot_k + s_k . W_j,
 
-with ``W_j`` the gradients ``dS_i/dA_i`` (the links' inertial wrenches)
-accumulated from the last link inwards. Gravity enters as the generalised
-force of ``m g`` through the same partial accelerations, which is the same as
-giving the base the acceleration ``-g``. The forward recursion names the
-angular velocity, angular acceleration and origin acceleration of every link,
-so inverse dynamics grows linearly with the number of links.
+with ``W_j`` the gradients of the outboard Gibbs functions with respect to
+their frame accelerations (inertial wrenches), accumulated from the last link
+inwards. Gravity enters as the generalised force of ``m g`` through the same
+partial accelerations, which is the same as giving the base the acceleration
+``-g``. The forward recursion names angular velocity, angular acceleration
+and origin acceleration of every collar and tip frame, so inverse dynamics
+grows linearly with the number of links.
 
 The mass matrix ``M_kl = sum_i (dA_i/dq_ddot_k) . H_i . (dA_i/dq_ddot_l)``, with
 ``H_i`` the Hessian of ``S_i``, is accumulated the same way from composite
-Hessians (composite rigid-body inertias), which costs O(N^2).
+Hessians (composite rigid-body inertias of everything outboard of a frame),
+which costs O(N^2).
 """
 
 from __future__ import annotations
@@ -26,35 +30,22 @@ import time
 
 import sympy as sp
 
-from appell.layout import INERTIA_KEYS, Layout
+from appell.layout import Layout
 
-from .bodies import LinkGibbs, RigidBody
 from .builder import Builder
 from .chain import build_chain
 from .eom import EquationsOfMotion
+from .links import link_model
 from .spatial import SpatialInertia, Wrench
 from .symbols import Symbols
-from .vectors import E_X, E_Z, ZERO, ZERO3, add, column, cross, dot, matTvec, matmul, matvec, scale
+from .vectors import E_Z, ZERO, ZERO3, add, cross, dot, matTvec, matmul, matvec, scale
+
+IDENTITY = tuple(tuple(sp.Integer(int(i == j)) for j in range(3)) for i in range(3))
+SCREW_Q = (ZERO3, E_Z)  # the revolute coordinate's screw at the collar
 
 
-def link_gibbs(link, layout, symbols, frame):
-    """The rigid bodies of a link (its mass and its payload) in its material frame."""
-    p = symbols.p
-    n = link.name
-    bodies = []
-    if layout.massive[frame.index]:
-        bodies.append(
-            RigidBody(
-                p[f"{n}.mass"],
-                (p[f"{n}.com_x"], p[f"{n}.com_y"], p[f"{n}.com_z"]),
-                tuple(p[f"{n}.{k}"] for k in INERTIA_KEYS),
-            )
-        )
-    if layout.payloads[frame.index]:
-        bodies.append(
-            RigidBody(p[f"{n}.payload_mass"], (frame.l0, ZERO, ZERO), tuple(p[f"{n}.payload_{k}"] for k in INERTIA_KEYS))
-        )
-    return LinkGibbs(bodies)
+def _tip_rows(model):
+    return model.tip_R if model.tip_R is not None else IDENTITY
 
 
 class GibbsAppell:
@@ -69,125 +60,175 @@ class GibbsAppell:
         self.b = Builder()
         self.b.reserve(self.s.all_names())
         self.frames = build_chain(spec, self.layout, self.s, self.b)
-        self.gibbs = [link_gibbs(link, self.layout, self.s, f) for link, f in zip(spec.links, self.frames)]
+        self.links = [link_model(link, self.layout, self.s, self.b, f) for link, f in zip(spec.links, self.frames)]
         self.gravity = tuple(self.s.p[k] for k in ("gravity_x", "gravity_y", "gravity_z"))
 
     # -- forward recursion ---------------------------------------------------
     def velocities(self):
-        """Angular velocity and origin velocity of every link, in its frame."""
+        """Per link: collar ``(w, v)`` and tip ``(w, v)``, each in its own frame."""
         b, out = self.b, []
-        w_prev, v_prev = ZERO3, ZERO3
-        for f in self.frames:
-            wp = matTvec(f.R, w_prev)
-            w = b.vec(add(wp, scale(f.qd, E_Z)), f"{f.name}_w")
-            vc = matTvec(f.R, add(v_prev, cross(w_prev, f.r)))
-            ex = scale(f.eta, E_X)
-            v = b.vec(add(vc, cross(w, ex), scale(f.etad, E_X)), f"{f.name}_v")
-            out.append((wp, w, v))
-            w_prev, v_prev = w, v
+        wT, vT = ZERO3, ZERO3
+        for f, m in zip(self.frames, self.links):
+            wp = matTvec(f.R, wT)
+            wC = b.vec(add(wp, scale(f.qd, E_Z)), f"{f.name}_w")
+            vC = b.vec(matTvec(f.R, add(vT, cross(wT, f.d))), f"{f.name}_v")
+            RT, p = _tip_rows(m), m.tip_p()
+            wT = b.vec(matTvec(RT, add(wC, m.tip_w_rel())), f"{f.name}_wT")
+            vT = b.vec(matTvec(RT, add(vC, cross(wC, p), m.tip_dp())), f"{f.name}_vT")
+            out.append((wp, wC, vC, wT, vT))
         return out
 
-    def accelerations(self, vel, qdd_free_zero: bool, tag: str):
-        """Angular and origin accelerations (gravity included as base acceleration ``-g``)."""
-        b, out = self.b, []
-        al_prev, a_prev, w_prev = ZERO3, scale(-1, self.gravity), ZERO3
-        for f, (wp, w, _) in zip(self.frames, vel):
-            qdd = f.qdd
-            etadd = f.etadd
-            if qdd_free_zero:
-                qdd = ZERO if _is_free(f, "q") else qdd
-                etadd = ZERO if _is_free(f, "eta") else etadd
-            al = add(matTvec(f.R, al_prev), scale(qdd, E_Z), cross(wp, scale(f.qd, E_Z)))
-            al = b.vec(al, f"{f.name}_alpha{tag}")
-            ac = add(a_prev, cross(al_prev, f.r), cross(w_prev, cross(w_prev, f.r)))
-            ac = matTvec(f.R, ac)
-            ex = scale(f.eta, E_X)
-            a = add(ac, cross(al, ex), cross(w, cross(w, ex)), scale(2, cross(w, scale(f.etad, E_X))), scale(etadd, E_X))
-            a = b.vec(a, f"{f.name}_a{tag}")
-            out.append((al, a))
-            al_prev, a_prev, w_prev = al, a, w
+    def accelerations(self, vel, bias: bool):
+        """Per link: collar ``(alpha, a)`` and tip ``(alpha, a)``; gravity as base acceleration ``-g``.
+
+        ``bias``: free coordinates' accelerations set to zero.
+        """
+        b, out, tag = self.b, [], "0" if bias else ""
+        alT, aT, wT = ZERO3, scale(-1, self.gravity), ZERO3
+        for f, m, (wp, wC, _, wT_next, _) in zip(self.frames, self.links, vel):
+            qdd = ZERO if (bias and _is_free(f, "q")) else f.qdd
+            alC = add(matTvec(f.R, alT), scale(qdd, E_Z), cross(wp, scale(f.qd, E_Z)))
+            alC = b.vec(alC, f"{f.name}_alpha{tag}")
+            aC = matTvec(f.R, add(aT, cross(alT, f.d), cross(wT, cross(wT, f.d))))
+            aC = b.vec(aC, f"{f.name}_a{tag}")
+            RT, p, w_rel = _tip_rows(m), m.tip_p(), m.tip_w_rel()
+            alT = add(alC, m.tip_dw(bias), cross(wC, w_rel))
+            alT = b.vec(matTvec(RT, alT), f"{f.name}_alphaT{tag}")
+            aT = add(aC, cross(alC, p), cross(wC, cross(wC, p)), scale(2, cross(wC, m.tip_dp())), m.tip_ddp(bias))
+            aT = b.vec(matTvec(RT, aT), f"{f.name}_aT{tag}")
+            wT = wT_next
+            out.append((alC, aC, alT, aT))
         return out
 
     # -- backward recursion --------------------------------------------------
-    def generalized_forces(self, vel, acc, tag):
-        """``dS/dq_ddot_k - Q_gravity_k`` for every coordinate, in layout order."""
-        b = self.b
+    def generalized_forces(self, vel, acc, bias: bool):
+        """``dS/dq_ddot_k - Q_gravity_k`` for every coordinate (elastic forces not included)."""
+        b, tag = self.b, "0" if bias else ""
         tau = {}
-        W = Wrench.zero()
-        for f, g, (_, w, _), (al, a) in reversed(list(zip(self.frames, self.gibbs, vel, acc))):
-            own = Wrench.zero() if g.is_empty else g.wrench(a, al, w).named(b, f"{f.name}_S{tag}")
-            W = (own + W).named(b, f"{f.name}_W{tag}")
+        W_child = Wrench.zero()  # at the collar of the next link, its frame
+        child = None
+        for f, m, (_, wC, _, wT, _), (alC, aC, alT, aT) in reversed(list(zip(self.frames, self.links, vel, acc))):
+            WT = Wrench.zero() if m.payload is None else m.payload.wrench(aT, alT, wT)
+            if child is not None:
+                WT = WT + W_child.to_parent(child.R, child.d)
+            WT = WT.named(b, f"{f.name}_WT{tag}")
+            own, g = m.own_gibbs(aC, alC, wC, bias)
+            WC = (own + WT.to_parent(_tip_rows(m), m.tip_p())).named(b, f"{f.name}_WC{tag}")
             for c in f.coordinates:
-                tau[c.info.name] = W.power(c.v, c.w)
-            if f.index > 0:
-                W = W.to_parent(f.R, f.child_origin)
+                if c.info.kind == "q":
+                    tau[c.info.name] = WC.n[2]
+                else:
+                    v, w = m.tip_screw(c.info.name)
+                    tau[c.info.name] = g.get(c.info.name, ZERO) + WT.power(v, w)
+            W_child, child = WC, f
         return tau
 
     def mass_matrix(self):
         """Composite-inertia accumulation of the Hessians, free coordinates only."""
         b = self.b
-        composite = [None] * len(self.frames)
-        Ic = SpatialInertia.zero()
-        for f, g in reversed(list(zip(self.frames, self.gibbs))):
-            own = SpatialInertia.zero() if g.is_empty else g.inertia
-            Ic = own + Ic
-            if not Ic.is_zero:
-                Ic = Ic.named(b, f"{f.name}_Ic")
-            composite[f.index] = Ic
-            Ic = Ic.to_parent(f.R, f.child_origin) if f.index > 0 else Ic
-        free = [(f, c) for f in self.frames for c in f.coordinates if c.info.is_free]
+        n_links = len(self.frames)
+        own = [m.own_inertia() for m in self.links]
+        IC, IT = [None] * n_links, [None] * n_links
+        child_IC = None
+        for i in reversed(range(n_links)):
+            f, m = self.frames[i], self.links[i]
+            It = SpatialInertia.zero() if m.payload is None else m.payload.inertia
+            if child_IC is not None and not child_IC.is_zero:
+                It = It + child_IC.to_parent(self.frames[i + 1].R, self.frames[i + 1].d)
+            IT[i] = It.named(b, f"{f.name}_ITc") if not It.is_zero else It
+            Ic = own[i][0] + (IT[i].to_parent(_tip_rows(m), m.tip_p()) if not IT[i].is_zero else SpatialInertia.zero())
+            IC[i] = Ic.named(b, f"{f.name}_ICc") if not Ic.is_zero else Ic
+            child_IC = IC[i]
+        free = [(f.index, c) for f in self.frames for c in f.coordinates if c.info.is_free]
         index = {c.info.name: k for k, (_, c) in enumerate(free)}
         n = len(free)
         M = [[ZERO] * n for _ in range(n)]
-        first_link = free[0][0].index if free else 0
-        for f, c in free:
-            l = index[c.info.name]
-            F = composite[f.index].apply(c.v, c.w).named(b, f"{c.info.name}_F")
-            for fr in reversed(self.frames[first_link : f.index + 1]):
-                for ck in fr.coordinates:
-                    k = index.get(ck.info.name)
-                    if k is not None and k <= l:
-                        M[k][l] = M[l][k] = b.let(F.power(ck.v, ck.w), f"M{k}_{l}")
-                if fr.index > first_link:
-                    F = F.to_parent(fr.R, fr.child_origin).named(b, f"{c.info.name}_F{fr.index}")
+        first = free[0][0] if free else 0
+
+        def put(k_name, l_name, expr):
+            k, l = index.get(k_name), index.get(l_name)
+            if k is not None and l is not None:
+                M[k][l] = M[l][k] = b.let(expr, f"M{min(k, l)}_{max(k, l)}")
+
+        for i, c in free:
+            f, m = self.frames[i], self.links[i]
+            name = c.info.name
+            if c.info.kind == "q":
+                FC = IC[i].apply(*SCREW_Q).named(b, f"{name}_F")
+                put(name, name, FC.n[2])
+            else:
+                sv, sw = m.tip_screw(name)
+                FT = IT[i].apply(sv, sw) if not IT[i].is_zero else Wrench.zero()
+                FT = FT.named(b, f"{name}_FT")
+                _, coupling, block = own[i]
+                for ck in f.coordinates:
+                    if ck.info.kind == "q" or index.get(ck.info.name, n) > index[name]:
+                        continue
+                    kv, kw = m.tip_screw(ck.info.name)
+                    h = block.get((ck.info.name, name), block.get((name, ck.info.name), ZERO))
+                    put(ck.info.name, name, h + FT.power(kv, kw))
+                FC = (coupling.get(name, Wrench.zero()) + FT.to_parent(_tip_rows(m), m.tip_p())).named(b, f"{name}_F")
+                if f.coordinates[0].info.kind == "q":
+                    put(f.coordinates[0].info.name, name, FC.n[2])
+            for j in range(i - 1, first - 1, -1):
+                fj, mj = self.frames[j], self.links[j]
+                FT = FC.to_parent(self.frames[j + 1].R, self.frames[j + 1].d).named(b, f"{name}_FT{j}")
+                for ck in fj.coordinates:
+                    if ck.info.kind != "q":
+                        kv, kw = mj.tip_screw(ck.info.name)
+                        put(ck.info.name, name, FT.power(kv, kw))
+                FC = FT.to_parent(_tip_rows(mj), mj.tip_p()).named(b, f"{name}_F{j}")
+                if fj.coordinates and fj.coordinates[0].info.kind == "q":
+                    put(fj.coordinates[0].info.name, name, FC.n[2])
         return M
 
     # -- energy and points -----------------------------------------------------
     def positions(self):
-        """Base-frame rotation and material origin of every link; collar and tip points."""
-        b, out, points = self.b, [], []
-        R0, o0 = ((1, 0, 0), (0, 1, 0), (0, 0, 1)), ZERO3
-        R0 = tuple(tuple(sp.Integer(x) for x in row) for row in R0)
-        for f in self.frames:
-            collar = b.vec(add(o0, matvec(R0, f.r)), f"{f.name}_collar")
-            R0 = b.mat(matmul(R0, f.R), f"{f.name}_R0")
-            ex0 = column(R0, 0)
-            o0 = b.vec(add(collar, scale(f.eta, ex0)), f"{f.name}_o0")
-            tip = add(o0, scale(f.l0, ex0))
-            out.append((R0, o0))
-            points += [*collar, *tip]
-        return out, points
+        """Base-frame rotation and origin of every collar and tip frame."""
+        b, out = self.b, []
+        R0, o0 = IDENTITY, ZERO3
+        for f, m in zip(self.frames, self.links):
+            oC = b.vec(add(o0, matvec(R0, f.d)), f"{f.name}_collar")
+            RC = b.mat(matmul(R0, f.R), f"{f.name}_R0")
+            oT = b.vec(add(oC, matvec(RC, m.tip_p())), f"{f.name}_tip")
+            RT = RC if m.tip_R is None else b.mat(matmul(RC, m.tip_R), f"{f.name}_RT0")
+            out.append((RC, oC, RT, oT))
+            R0, o0 = RT, oT
+        return out
 
     def energies(self, vel, pos):
         T, V = ZERO, ZERO
-        for g, (_, w, v), (R0, o0) in zip(self.gibbs, vel, pos):
-            if g.is_empty:
-                continue
-            I = g.inertia
-            T += I.kinetic_energy(v, w)
-            V -= dot(self.gravity, add(scale(I.m, o0), matvec(R0, I.h)))
+        for m, (_, wC, vC, wT, vT), (RC, oC, RT, oT) in zip(self.links, vel, pos):
+            T += m.kinetic_energy(vC, wC)
+            I, _, _ = m.own_inertia()
+            V -= dot(self.gravity, add(scale(I.m, oC), matvec(RC, I.h)))
+            V += m.elastic_potential()
+            if m.payload is not None:
+                P = m.payload.inertia
+                T += P.kinetic_energy(vT, wT)
+                V -= dot(self.gravity, scale(P.m, oT))
         return T, V
 
     def derive(self) -> EquationsOfMotion:
         t0 = time.perf_counter()
         layout, s = self.layout, self.s
         vel = self.velocities()
-        tau = self.generalized_forces(vel, self.accelerations(vel, False, ""), "")
-        bias = self.generalized_forces(vel, self.accelerations(vel, True, "0"), "0")
+        tau = self.generalized_forces(vel, self.accelerations(vel, False), False)
+        bias = self.generalized_forces(vel, self.accelerations(vel, True), True)
+        Q = {}
+        for m in self.links:
+            Q.update(m.generalized_forces())
         M = self.mass_matrix()
-        forcing = [u - bias[n] for u, n in zip(s.u, layout.q_names)]
-        pos, points = self.positions()
+        forcing = [u - bias[n] + Q.get(n, ZERO) for u, n in zip(s.u, layout.q_names)]
+        inverse = [tau[n] - Q.get(n, ZERO) for n in layout.effort_names]
+        pos = self.positions()
         T, V = self.energies(vel, pos)
+        points = []
+        for RC, oC, RT, oT in pos:
+            points += [*oC, *oT]
+        deflections = []
+        for m in self.links:
+            deflections += list(m.deflections().values())
         return EquationsOfMotion(
             formulation=self.formulation,
             layout=layout,
@@ -195,10 +236,10 @@ class GibbsAppell:
             defs=self.b.defs,
             mass_matrix=M,
             forcing=forcing,
-            inverse_dynamics=[tau[n] for n in layout.effort_names],
+            inverse_dynamics=inverse,
             kinetic_energy=T,
             potential_energy=V,
-            points=points,
+            points=points + deflections,
             seconds=time.perf_counter() - t0,
         )
 

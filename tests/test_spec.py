@@ -119,16 +119,25 @@ def test_design_example_with_rigid_arm_loads(rigid_example):
     assert spec.coordinate_names() == ["column.eta", "arm.q", "arm.eta"]
 
 
-def test_design_example_with_flexible_arm_says_not_available_yet(tmp_path):
+def test_design_example_with_flexible_arm_loads(tmp_path):
     path = tmp_path / "flexible.toml"
     path.write_text(DESIGN_EXAMPLE)
+    spec = Spec.from_toml(path)
+    arm = spec.links[1]
+    assert (arm.beam, arm.modes, arm.tail, arm.stiffening) == ("euler-bernoulli", 2, "flexible", True)
+
+
+def test_flexible_link_needs_its_elastic_data_and_a_tail_to_slide(tmp_path):
+    broken = (DESIGN_EXAMPLE.replace('tail = "flexible"', 'tail = "none"')
+              .replace("youngs_modulus = 7.0e10", "youngs_modulus = 0.0")
+              .replace("modes = 2", "modes = 0"))
+    path = tmp_path / "flexible.toml"
+    path.write_text(broken)
     with pytest.raises(SpecError) as info:
         Spec.from_toml(path)
-    assert [p for p, _ in info.value.problems] == ["link[1].beam"]
-    message = str(info.value)
-    assert message.startswith(str(path))
-    assert "flexible links are not available yet" in message
-    assert 'beam = "rigid"' in message
+    paths = {p for p, _ in info.value.problems}
+    assert paths == {"link[1].tail", "link[1].material.youngs_modulus", "link[1].modes"}
+    assert "a beam that slides needs a tail" in str(info.value)
 
 
 def test_toml_syntax_error_is_a_spec_error_naming_the_file(tmp_path):
@@ -382,8 +391,10 @@ RULES = [
     ("front length outside the beam", _set("link[1].front_length", 0.9), "link[1].front_length",
      "front length outside the beam"),
     ("beam not in set", _set("link[0].beam", "elastic"), "link[0].beam", '"rigid", "euler-bernoulli"'),
-    ("euler-bernoulli not yet", _set("link[1].beam", "euler-bernoulli"), "link[1].beam", "not available yet"),
-    ("timoshenko not yet", _set("link[1].beam", "timoshenko"), "link[1].beam", "not available yet"),
+    ("euler-bernoulli needs a tail to slide", _set("link[1].beam", "euler-bernoulli"), "link[1].tail",
+     "needs a tail"),
+    ("timoshenko needs shear data", _set("link[1].beam", "timoshenko"), "link[1].material.shear_modulus",
+     "shear_modulus > 0"),
     ("tail not in set", _set("link[1].tail", "long"), "link[1].tail", '"none", "rigid", "flexible"'),
     ("modes not an integer", _set("link[1].modes", 2.5), "link[1].modes", "whole number"),
     ("negative modes", _set("link[1].modes", -1), "link[1].modes", ">= 0"),

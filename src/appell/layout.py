@@ -49,10 +49,13 @@ class Layout:
     def __init__(self, spec):
         self.name = spec.name
         self.links = [link.name for link in spec.links]
-        self.coordinates = [
-            CoordinateInfo(f"{spec.links[i].name}.{kind}", i, kind, coord.mode)
-            for i, kind, coord in spec.coordinates()
-        ]
+        joint = {i: [] for i in range(len(spec.links))}
+        for i, kind, coord in spec.coordinates():
+            joint[i].append(CoordinateInfo(f"{spec.links[i].name}.{kind}", i, kind, coord.mode))
+        self.coordinates = []
+        for i, link in enumerate(spec.links):
+            self.coordinates += joint[i]
+            self.coordinates += [CoordinateInfo(f"{link.name}.{kind}", i, kind, "free") for kind in modal_kinds(link)]
         self.free = [c for c in self.coordinates if c.is_free]
         self.prescribed = [c for c in self.coordinates if not c.is_free]
         self.q_names = [c.name for c in self.free]
@@ -60,12 +63,20 @@ class Layout:
         self.prescribed_names = [c.name for c in self.prescribed]
         self.effort_names = self.q_names + self.prescribed_names
         self.massive = [_has_mass(link) for link in spec.links]
+        self.spec = spec
         self.payloads = [link.payload is not None for link in spec.links]
         self.beams = [link.beam for link in spec.links]
         self.joints = [link.joint for link in spec.links]
         self.param_names = _param_names(spec, self.massive, self.payloads)
         self.param_index = {n: k for k, n in enumerate(self.param_names)}
         self.point_names = [f"{n}.{w}" for n in self.links for w in ("collar", "tip")]
+        self.deflection_names = [
+            f"{link.name}.{section}{w}"
+            for link in spec.links
+            if link.beam != "rigid"
+            for section in (("tip_",) + (("tail_tip_",) if link.tail == "flexible" else ()))
+            for w in ("v", "w")
+        ]
 
     @property
     def nq(self) -> int:
@@ -87,9 +98,10 @@ class Layout:
                     "massive": massive,
                     "payload": payload,
                     "coordinates": {c.kind: c.mode for c in self.coordinates if c.link == i},
+                    **_flexible_topology(link),
                 }
-                for i, (name, joint, beam, massive, payload) in enumerate(
-                    zip(self.links, self.joints, self.beams, self.massive, self.payloads)
+                for i, (link, name, joint, beam, massive, payload) in enumerate(
+                    zip(self.spec.links, self.links, self.joints, self.beams, self.massive, self.payloads)
                 )
             ],
         }
@@ -99,7 +111,31 @@ class Layout:
         return hashlib.sha256(text.encode()).hexdigest()
 
 
+def modal_kinds(link) -> list[str]:
+    """Modal coordinates of a flexible link: front ``v1..``, ``w1..``, then the tail's."""
+    if link.beam == "rigid":
+        return []
+    sections = [""] + (["tail_"] if link.tail == "flexible" else [])
+    return [f"{s}{d}{j}" for s in sections for d in ("v", "w") for j in range(1, link.modes + 1)]
+
+
+def _flexible_topology(link) -> dict:
+    if link.beam == "rigid":
+        return {}
+    return {
+        "modes": link.modes,
+        "tail": link.tail,
+        "rotary_inertia": bool(link.rotary_inertia or link.beam == "timoshenko"),
+        "stiffening": bool(link.stiffening),
+    }
+
+
+FLEXIBLE_KEYS = ("length", "density", "area", "Iy", "Iz", "youngs_modulus", "kelvin_voigt", "air")
+
+
 def _has_mass(link) -> bool:
+    if link.beam != "rigid":
+        return True
     body = link.rigid_body()
     return body.mass != 0.0 or any(v != 0.0 for v in body.inertia)
 
@@ -111,7 +147,11 @@ def _param_names(spec, massive, payloads) -> list[str]:
         names += [f"{n}.offset_x", f"{n}.offset_y", f"{n}.offset_z"]
         names += [f"{n}.offset_{k}" for k in ROTATION_KEYS]
         names.append(f"{n}.front_length")
-        if has_mass:
+        if link.beam != "rigid":
+            names += [f"{n}.{k}" for k in FLEXIBLE_KEYS]
+            if link.beam == "timoshenko":
+                names += [f"{n}.shear_modulus", f"{n}.shear_coefficient"]
+        elif has_mass:
             names += [f"{n}.mass", f"{n}.com_x", f"{n}.com_y", f"{n}.com_z"]
             names += [f"{n}.{k}" for k in INERTIA_KEYS]
         if has_payload:
@@ -132,6 +172,14 @@ def default_params(spec, layout: Layout | None = None) -> dict[str, float]:
         for (i, j), key in zip(np.ndindex(3, 3), ROTATION_KEYS):
             values[f"{n}.offset_{key}"] = float(rot[i, j])
         values[f"{n}.front_length"] = float(link.front_length)
+        if link.beam != "rigid":
+            m, sec = link.material, link.section
+            values.update({
+                f"{n}.length": link.length, f"{n}.density": m.density, f"{n}.area": sec.area,
+                f"{n}.Iy": sec.Iy, f"{n}.Iz": sec.Iz, f"{n}.youngs_modulus": m.youngs_modulus,
+                f"{n}.kelvin_voigt": link.damping.kelvin_voigt, f"{n}.air": link.damping.air,
+                f"{n}.shear_modulus": m.shear_modulus, f"{n}.shear_coefficient": m.shear_coefficient,
+            })
         body = link.rigid_body()
         values[f"{n}.mass"] = float(body.mass)
         values.update(zip((f"{n}.com_x", f"{n}.com_y", f"{n}.com_z"), map(float, body.com)))
@@ -139,4 +187,4 @@ def default_params(spec, layout: Layout | None = None) -> dict[str, float]:
         if link.payload is not None:
             values[f"{n}.payload_mass"] = float(link.payload.mass)
             values.update({f"{n}.payload_{k}": float(v) for k, v in zip(INERTIA_KEYS, link.payload.inertia)})
-    return {name: values[name] for name in layout.param_names}
+    return {name: float(values[name]) for name in layout.param_names}

@@ -24,6 +24,7 @@ from .extensions import cache_dir, compile_module, load_built, load_preset
 from .errors import AppellError, SpecError
 from .layout import Layout, default_params
 from .profiles import Constant, as_profile
+from .shapes import is_shape_param, shape_param_value
 
 FORMULATIONS = {"gibbs-appell": "ga"}
 
@@ -130,7 +131,10 @@ class Model:
 
     def __init__(self, compiled, spec, formulation="gibbs-appell"):
         layout = Layout(spec)
-        if tuple(compiled.PARAM_NAMES) != tuple(layout.param_names) or tuple(compiled.Q_NAMES) != tuple(layout.q_names):
+        names = tuple(compiled.PARAM_NAMES)
+        physical = tuple(layout.param_names)
+        if names[: len(physical)] != physical or not all(map(is_shape_param, names[len(physical):])) \
+                or tuple(compiled.Q_NAMES) != tuple(layout.q_names):
             raise AppellError(f"compiled module {compiled.__name__} does not match the spec's layout; rebuild it")
         self.spec, self.layout, self.formulation = spec, layout, formulation
         self._c = compiled
@@ -139,12 +143,15 @@ class Model:
         self.x_names = list(layout.x_names)
         self.prescribed_names = list(layout.prescribed_names)
         self.effort_names = list(layout.effort_names)
-        self.param_names = list(layout.param_names)
+        self.param_names = list(names)
         self.point_names = list(layout.point_names)
+        self.deflection_names = list(layout.deflection_names)
         self.default_params = default_params(spec, layout)
+        self.default_params.update((n, shape_param_value(spec, n)) for n in names[len(physical):])
         self.ops = dict(compiled.OPS)
         self.module_file = compiled.__file__
         self._p = np.array([self.default_params[n] for n in self.param_names], dtype=float)
+        self._param_index = {n: k for k, n in enumerate(self.param_names)}
         coords = {f"{spec.links[i].name}.{kind}": c for i, kind, c in spec.coordinates()}
         self._prescribed = [
             coords[n].profile if coords[n].mode == "prescribed" else Constant(coords[n].initial)
@@ -232,9 +239,12 @@ class Model:
         return float(T), float(V)
 
     def points(self, t, x, p=None) -> dict:
-        """Base-frame positions (m) of every collar and tip."""
+        """Base-frame positions (m) of every collar and tip, and the local tip deflections (m)
+        of every flexible section (``"<link>.tip_v"`` ..., in the section's frame)."""
         flat = self._c.points(t, self._vec(x), self.prescribed(t), self.params(p))
-        return {n: flat[3 * k : 3 * k + 3] for k, n in enumerate(self.point_names)}
+        out = {n: flat[3 * k : 3 * k + 3] for k, n in enumerate(self.point_names)}
+        out.update(zip(self.deflection_names, flat[3 * len(self.point_names):].tolist()))
+        return out
 
     def input_profile(self, name):
         return self._inputs[self.q_names.index(name)]

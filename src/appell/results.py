@@ -69,9 +69,13 @@ class Result:
         return e[:, 0], e[:, 1]
 
     def points(self):
-        """Dict of point name -> (samples x 3) base-frame positions (m)."""
+        """Dict of point name -> (samples x 3) base-frame positions (m), and deflection name ->
+        (samples,) local tip deflections (m) of the flexible sections."""
         flat = self._along("points", lambda t, x: self.model._c.points(t, x, self.model.prescribed(t), self.p))
-        return {n: flat[:, 3 * k : 3 * k + 3] for k, n in enumerate(self.model.point_names)}
+        names = self.model.point_names
+        out = {n: flat[:, 3 * k : 3 * k + 3] for k, n in enumerate(names)}
+        out.update((n, flat[:, 3 * len(names) + k]) for k, n in enumerate(self.model.deflection_names))
+        return out
 
     def efforts(self):
         """Generalised forces over ``model.effort_names`` per sample: the applied inputs on the
@@ -98,6 +102,9 @@ class Result:
         cols.update((f"{n}.effort", efforts[:, k]) for k, n in enumerate(self.model.effort_names))
         if points:
             for name, xyz in self.points().items():
+                if xyz.ndim == 1:  # a local deflection
+                    cols[name] = xyz
+                    continue
                 for k, axis in enumerate("xyz"):
                     cols[f"{name}_{axis}"] = xyz[:, k]
         with path.open("w", newline="") as fh:
@@ -107,7 +114,8 @@ class Result:
         return path
 
     def plot(self, path=None):
-        """Coordinates over time and the tip paths in 3D; saved to ``path`` if given."""
+        """Joint coordinates and local tip deflections over time, and the tip paths in 3D;
+        saved to ``path`` if given."""
         import matplotlib
 
         if path is not None:
@@ -115,18 +123,29 @@ class Result:
         import matplotlib.pyplot as plt
 
         m = self.model
-        coords = m.q_names + m.prescribed_names
-        fig = plt.figure(figsize=(11, 4.5))
-        ax = fig.add_subplot(1, 2, 1)
+        joint = {f"{link.name}.{kind}" for link in m.spec.links for kind in ("q", "eta")}
+        coords = [n for n in m.q_names + m.prescribed_names if n in joint]
+        points = self.points()
+        panels = 3 if m.deflection_names else 2
+        fig = plt.figure(figsize=(5.5 * panels, 4.5))
+        ax = fig.add_subplot(1, panels, 1)
         for n in coords:
             ax.plot(self.t, self[n], label=n)
         ax.set_xlabel("t [s]")
-        ax.set_ylabel("coordinate [rad or m]")
+        ax.set_ylabel("joint coordinate [rad or m]")
         ax.grid(True, alpha=0.3)
         if coords:
             ax.legend(fontsize=8)
-        ax3 = fig.add_subplot(1, 2, 2, projection="3d")
-        for name, xyz in self.points().items():
+        if m.deflection_names:
+            axd = fig.add_subplot(1, panels, 2)
+            for n in m.deflection_names:
+                axd.plot(self.t, points[n] * 1e3, label=n)
+            axd.set_xlabel("t [s]")
+            axd.set_ylabel("local tip deflection [mm]")
+            axd.grid(True, alpha=0.3)
+            axd.legend(fontsize=8)
+        ax3 = fig.add_subplot(1, panels, panels, projection="3d")
+        for name, xyz in points.items():
             if name.endswith(".tip"):
                 ax3.plot(xyz[:, 0], xyz[:, 1], xyz[:, 2], label=name)
         ax3.set_xlabel("x [m]")

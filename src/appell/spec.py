@@ -543,8 +543,7 @@ def _check_link(problems: Problems, v: dict, path: str) -> None:
                      f"front length outside the beam: {v['front_length']:g} > length {v['length']:g}",
                      "give front_length <= length")
     if v["beam"] != "rigid":
-        problems.add(join(path, "beam"), "flexible links are not available yet in this version",
-                     'use beam = "rigid"')
+        _check_flexible(problems, v, path)
         return
     body, material, section = v["body"], v["material"], v["section"]
     if body is not None and material is not None:
@@ -561,6 +560,51 @@ def _check_link(problems: Problems, v: dict, path: str) -> None:
         elif section is None:
             problems.add(join(path, "section"), "missing: the beam's mass needs section.area",
                          f"add section = {{ area = ..., Iy = ..., Iz = ... }}, {give}")
+
+
+def _check_flexible(problems: Problems, v: dict, path: str) -> None:
+    """A flexible beam needs its elastic constants, a length, modes and, if it slides, a tail."""
+    beam, material, section = v["beam"], v["material"], v["section"]
+    if v["body"] is not None:
+        problems.add(join(path, "body"), f"a {beam} link is a uniform beam; it takes no body",
+                     "remove body (use material and section; a lumped mass at the tip is a payload)")
+    need = {"density": "kg/m^3", "youngs_modulus": "Pa"}
+    if beam == "timoshenko":
+        need.update(shear_modulus="Pa", shear_coefficient="(5/6 for a rectangle)")
+    if material is None:
+        problems.add(join(path, "material"), f"missing: a {beam} beam needs {', '.join(need)}",
+                     "add material = { " + ", ".join(f"{k} = ..." for k in need) + " }")
+    else:
+        for key, unit in need.items():
+            if not getattr(material, key) > 0.0:
+                problems.add(join(join(path, "material"), key), f"a {beam} beam needs {key} > 0",
+                             f"give {key} in {unit}")
+    if section is None:
+        problems.add(join(path, "section"), f"missing: a {beam} beam needs area, Iy and Iz",
+                     "add section = { area = ..., Iy = ..., Iz = ... } (m^2, m^4)")
+    else:
+        for key in ("area", "Iy", "Iz"):
+            if not getattr(section, key) > 0.0:
+                problems.add(join(join(path, "section"), key), f"a {beam} beam needs {key} > 0",
+                             "give the cross-section's value (m^2 for area, m^4 for Iy and Iz)")
+    if not v["length"] > 0.0:
+        problems.add(join(path, "length"), f"a {beam} beam needs its total length", "give length > 0 in m")
+    if not v["front_length"] > 0.0:
+        problems.add(join(path, "front_length"), "a flexible front section needs a length at eta = 0",
+                     "give front_length > 0 in m")
+    if v["modes"] < 1:
+        problems.add(join(path, "modes"), f"a {beam} beam needs at least one mode per bending direction",
+                     "give modes = 2 (or 1 to 4)")
+    elif v["modes"] > 6:
+        problems.add(join(path, "modes"), f"{v['modes']} modes per direction is more than appell supports",
+                     "give modes between 1 and 6")
+    slides = v["joint"] in ("P", "RP")
+    if slides and v["tail"] == "none":
+        problems.add(join(path, "tail"), "a beam that slides needs a tail so that its mass is kept",
+                     'give tail = "rigid" or tail = "flexible"')
+    if v["tail"] == "flexible" and not v["length"] > v["front_length"]:
+        problems.add(join(path, "tail"), "a flexible tail needs length > front_length at eta = 0",
+                     'lengthen the beam or use tail = "rigid"')
 
 
 def _check_chain(problems: Problems, links: list[Link]) -> None:
@@ -589,6 +633,8 @@ def _check_chain(problems: Problems, links: list[Link]) -> None:
 
 
 def _massless(link: Link) -> bool:
+    if link.beam != "rigid":
+        return False
     body = link.rigid_body()
     payload = link.payload or Payload(0.0)
     return body.mass == 0.0 and payload.mass == 0.0 and not any(body.inertia) and not any(payload.inertia)
