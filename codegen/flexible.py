@@ -162,7 +162,9 @@ class FlexibleLink(LinkModel):
                     self.air.append((sec, self._name(Vt, hint0 + "V"),
                                      {n: self._name(F, hint0 + "d") for n, F in dVt.items() if F.terms}))
                 A0 = A.map_scalars(lambda e: e.xreplace(zero))
-                partial = {c.info.name: diff(P, c.q) for c in self.internal}
+                # partial velocities (= partial accelerations): d(DP)/d(q_dot), which for eta is not
+                # dP/d(eta) at fixed xi, because sliding also carries the material along xi
+                partial = {c.info.name: diff(V, c.qd) for c in self.internal}
                 hint = f"{self.name}_{sec.tag}{k}"
                 rows.append((
                     weight,
@@ -199,7 +201,7 @@ class FlexibleLink(LinkModel):
         self._dw0 = b.vec(tuple(e.xreplace(zero) for e in dw_raw), f"{n}_dwT0")
         self._screws = {}
         for c in self.internal:
-            v = tuple(sp.diff(e, c.q) for e in p_raw)
+            v = tuple(sp.diff(e, c.qd) for e in dp_raw)
             w = tuple(sp.diff(e, c.qd) for e in w_raw)
             self._screws[c.info.name] = (b.vec(matTvec(self.tip_R, v), f"{c.info.name}_sv"),
                                          b.vec(matTvec(self.tip_R, w), f"{c.info.name}_sw"))

@@ -27,8 +27,9 @@ class CPrinter(C99CodePrinter):
     def _print_Pow(self, expr):
         base, e = expr.base, expr.exp
         if e.is_Integer and 2 <= int(e) <= 4:
+            # parenthesised: a power may stand in a denominator, where x/l*l would be wrong
             b = self.parenthesize(base, 100)
-            return "*".join([b] * int(e))
+            return "(" + "*".join([b] * int(e)) + ")"
         if e == -1:
             return f"1.0/{self.parenthesize(base, 100)}"
         if e.is_Integer and -4 <= int(e) <= -2:

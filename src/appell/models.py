@@ -25,6 +25,7 @@ from .errors import AppellError, SpecError
 from .layout import Layout, default_params
 from .profiles import Constant, as_profile
 from .shapes import is_shape_param, shape_param_value
+from .spec import Coordinate
 
 FORMULATIONS = {"gibbs-appell": "ga"}
 
@@ -153,6 +154,8 @@ class Model:
         self._p = np.array([self.default_params[n] for n in self.param_names], dtype=float)
         self._param_index = {n: k for k, n in enumerate(self.param_names)}
         coords = {f"{spec.links[i].name}.{kind}": c for i, kind, c in spec.coordinates()}
+        modal = Coordinate("free")  # modal coordinates start undeformed and at rest, with no input
+        coords.update((c.name, modal) for c in layout.coordinates if c.name not in coords)
         self._prescribed = [
             coords[n].profile if coords[n].mode == "prescribed" else Constant(coords[n].initial)
             for n in self.prescribed_names
