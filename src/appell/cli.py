@@ -1,4 +1,4 @@
-"""Command line: ``appell build|simulate|info|bench SPEC``."""
+"""Command line: ``appell build|simulate|info|modes|bench SPEC``."""
 
 from __future__ import annotations
 
@@ -64,8 +64,9 @@ def cmd_simulate(args) -> int:
         model, (0.0, t_end), method=method, rtol=args.rtol or sim.rtol, atol=args.atol or sim.atol,
         dt=args.dt or sim.dt, samples=args.samples or sim.samples, progress=_say,
     )
-    csv_path = result.to_csv(out / f"{model.name}.csv")
-    png_path = out / f"{model.name}.png"
+    stem = Path(args.spec).stem  # several spec files may share one model name
+    csv_path = result.to_csv(out / f"{stem}.csv")
+    png_path = out / f"{stem}.png"
     result.plot(png_path)
     T, V = result.energy()
     print(f"{model.name}: {len(result)} samples to t = {result.t[-1]:g} s")
@@ -75,6 +76,25 @@ def cmd_simulate(args) -> int:
     print(f"  energy T+V: start {T[0] + V[0]: .8g} J, end {T[-1] + V[-1]: .8g} J")
     print(f"wrote {csv_path}")
     print(f"wrote {png_path}")
+    return 0
+
+
+def cmd_modes(args) -> int:
+    """Natural frequencies at the spec's initial configuration (or at --state)."""
+    import numpy as np
+
+    _, model = _load(args)
+    x = model.x0.copy()
+    for item in args.set or []:
+        name, _, value = item.partition("=")
+        if name not in model.q_names:
+            raise AppellError(f"--set {item}: {name!r} is not a free coordinate; free coordinates are {model.q_names}")
+        x[model.q_names.index(name)] = float(value)
+    modes = model.modes(args.t, x)
+    print(f"{model.name}: linearised at t = {args.t:g} s, rates zero, no inputs")
+    print(modes.table(args.count))
+    if not np.all(np.isfinite(modes.omega)):
+        return 1
     return 0
 
 
@@ -107,6 +127,11 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", type=int, help="output samples")
     p.add_argument("--out", default="out", help="output directory (default ./out)")
     p.set_defaults(fn=cmd_simulate)
+    p = with_spec("modes", "natural frequencies and mode shapes linearised at the initial configuration")
+    p.add_argument("--t", type=float, default=0.0, help="time (s) for prescribed coordinates (default 0)")
+    p.add_argument("--set", action="append", metavar="COORD=VALUE", help="change a free coordinate first")
+    p.add_argument("--count", type=int, default=12, help="modes to list (default 12)")
+    p.set_defaults(fn=cmd_modes)
     p = sub.add_parser("bench", help="run the benchmark suite (from a source checkout)")
     p.add_argument("--quick", action="store_true")
     p.add_argument("--out", default="bench-out")

@@ -249,6 +249,20 @@ class Model:
         out.update(zip(self.deflection_names, flat[3 * len(self.point_names):].tolist()))
         return out
 
+    def modes(self, t, x, p=None, step=1e-7):
+        """Natural frequencies and mode shapes of the model linearised at ``x``.
+
+        The stiffness is ``K = -df/dq`` (central differences of :meth:`forcing`, with the
+        rates set to zero and no inputs, so it includes gravity and geometric stiffening
+        at that configuration), the mass ``M(q)``; the undamped eigenproblem
+        ``K v = omega^2 M v`` is solved and sorted by frequency. Returns
+        :class:`~appell.modal.Modes` (``omega`` in rad/s, ``frequency`` in Hz, ``vectors``
+        as columns over ``q_names``).
+        """
+        from .modal import linearised_modes
+
+        return linearised_modes(self, t, x, p, step)
+
     def input_profile(self, name):
         return self._inputs[self.q_names.index(name)]
 

@@ -20,7 +20,7 @@ class Result:
     def __init__(self, model, t, x, p, stats=None):
         self.model = model
         self.t = np.asarray(t, dtype=float)
-        self.x = np.asarray(x, dtype=float)
+        self.x = np.ascontiguousarray(x, dtype=float)
         self.p = np.asarray(p, dtype=float)
         self.stats = stats or {}
         self._cache = {}
