@@ -111,7 +111,11 @@ class ChainFixture:
         files, info = generate_sources(self.spec)
         self.derive_seconds = float(info["derive_seconds"])
         self.emit_seconds = float(info["emit_seconds"])
-        self.ops = {name: {k: int(info["ops"][name].get(k, 0)) for k in OP_KINDS} for name in OPS_FUNCTIONS}
+        # M and f are emitted together (rhs_terms); count each alone, outside the timed emission
+        from appell.codegen.emit import emit
+
+        _, parts = emit(info["eom"], module_name(self.spec), count_parts=True)
+        self.ops = {name: {k: int(parts["ops"][name].get(k, 0)) for k in OP_KINDS} for name in OPS_FUNCTIONS}
         for o in self.ops.values():
             o["total"] = total_ops(o)
         eom = info["eom"]

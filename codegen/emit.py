@@ -97,7 +97,9 @@ def input_names(eom) -> dict:
     return names
 
 
-def functions(eom, prefix: str) -> list[Function]:
+def functions(eom, prefix: str, count_parts: bool = False) -> list[Function]:
+    """The emitted functions; with ``count_parts``, instead the mass matrix and the forcing
+    apart (emitted in C through ``rhs_terms``), whose op counts a benchmark may want."""
     nq, npr = len(eom.symbols.q), len(eom.symbols.pq)
     M = eom.mass_matrix
     full = [(f"mass[{i * nq + j}]", M[i][j]) for i in range(nq) for j in range(nq)]
@@ -105,9 +107,11 @@ def functions(eom, prefix: str) -> list[Function]:
     force = [(f"f[{i}]", e) for i, e in enumerate(eom.forcing)]
     rhs_force = [(f"xdot[{nq + i}]", e) for i, e in enumerate(eom.forcing)]
     common = "double t, const double *x, const double *pr, const double *p"
-    return [
+    parts = [
         Function(f"{prefix}_mass_matrix", f"{common}, double *mass", full, "mass matrix M, nq x nq row-major"),
         Function(f"{prefix}_forcing", f"{common}, const double *u, double *f", force, "forcing f of M qdd = f"),
+    ]
+    return parts if count_parts else [
         Function(f"{prefix}_rhs_terms", f"{common}, const double *u, double *work, double *xdot", lower + rhs_force,
                  "lower triangle of M into work and f into xdot[nq:]"),
         Function(
@@ -134,23 +138,30 @@ def codegen_fingerprint() -> str:
     return fp()
 
 
-def emit(eom, module_name: str) -> tuple[dict, dict]:
-    """C source, header and Cython wrapper of ``eom``; returns ``(files, info)``."""
+def emit(eom, module_name: str, count_parts: bool = False) -> tuple[dict, dict]:
+    """C source, header and Cython wrapper of ``eom``; returns ``(files, info)``.
+
+    ``count_parts`` also counts the operations of the mass matrix and of the forcing
+    alone (each with its own CSE; costs extra emission time, changes no file).
+    """
     import appell
 
     prefix = module_name
     printer = CPrinter(input_names(eom))
     emitted = [emit_function(eom, fn, printer) for fn in functions(eom, prefix)]
+    parts = [emit_function(eom, fn, printer) for fn in functions(eom, prefix, True)] if count_parts else []
     lay = eom.layout
     nq = lay.nq
     ops = {e.name[len(prefix) + 1 :]: dict(sorted(e.ops.items())) for e in emitted}
     chol = cholesky_ops(nq)
     ops["rhs"] = dict(sorted((Counter(ops["rhs_terms"]) + chol).items()))
     ops["cholesky"] = dict(sorted(chol.items()))
+    header_ops = dict(ops)
+    ops.update({e.name[len(prefix) + 1 :]: dict(sorted(e.ops.items())) for e in parts})
     op_lines = "\n".join(
         f" *   {name:<18} {total(Counter(o)):>7} ops  ({', '.join(f'{k} {v}' for k, v in o.items())})"
-        for name, o in ops.items()
-    )
+        for name, o in header_ops.items()
+    ) + "\n *   (mass_matrix and forcing call rhs_terms)"
     stamp = {
         "generator": f"appell {appell.__version__}",
         "codegen": codegen_fingerprint()[:16],
@@ -187,7 +198,7 @@ def emit(eom, module_name: str) -> tuple[dict, dict]:
         prescribed_names=_py_tuple(lay.prescribed_names),
         point_names=_py_tuple(lay.point_names),
         deflection_names=_py_tuple(lay.deflection_names),
-        ops_repr=repr(ops),
+        ops_repr=repr(header_ops),
     )
     files = {f"{module_name}.c": source, f"{module_name}.h": header, f"{module_name}.pyx": pyx}
     return files, {"ops": ops, "stamp": stamp}

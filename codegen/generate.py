@@ -20,7 +20,7 @@ def derive(spec, formulation: str = "gibbs-appell"):
     return fn(spec.validate())
 
 
-def generate(spec, formulation, module_name, model_id, progress=None):
+def generate(spec, formulation, module_name, model_id, progress=None, count_parts=False):
     """``(files, info)``: the sources of ``module_name`` and the timings and op counts."""
     say = progress or (lambda msg: None)
     t0 = time.perf_counter()
@@ -29,7 +29,7 @@ def generate(spec, formulation, module_name, model_id, progress=None):
     eom.notes["model_id"] = model_id
     t1 = time.perf_counter()
     say(f"derived in {t1 - t0:.2f} s ({len(eom.defs)} intermediates); emitting C ...")
-    files, info = emit(eom, module_name)
+    files, info = emit(eom, module_name, count_parts)
     t2 = time.perf_counter()
     say(f"emitted in {t2 - t1:.2f} s")
     info.update(derive_seconds=t1 - t0, emit_seconds=t2 - t1, eom=eom)

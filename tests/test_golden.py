@@ -40,7 +40,8 @@ def test_generated_header_is_stamped():
     assert "Do not edit" in header
     assert f"appell {appell.__version__}" in header
     assert "spec hash (topology)" in header
-    for fn in ("mass_matrix", "forcing", "inverse_dynamics", "rhs", "energy", "points"):
-        assert f" {fn} " in header or f" {fn}  " in header
+    for fn in ("rhs_terms", "inverse_dynamics", "rhs", "energy", "points"):  # op counts per emitted function
+        assert f" *   {fn} " in header
+    assert "mass_matrix and forcing call rhs_terms" in header
     pyx = (ROOT / "generated" / name / f"{name}.pyx").read_text()
     assert model_id(spec) in pyx

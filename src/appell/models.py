@@ -88,11 +88,16 @@ def _load_indexed(name: str, mid: str):
     return module if getattr(module, "MODEL_ID", None) == mid else None
 
 
-def generate_sources(spec, formulation: str = "gibbs-appell", progress=None):
-    """Derive and emit a spec: ``(files, info)`` with the C, header and Cython sources."""
+def generate_sources(spec, formulation: str = "gibbs-appell", progress=None, count_parts=False):
+    """Derive and emit a spec: ``(files, info)`` with the C, header and Cython sources.
+
+    ``count_parts`` adds the op counts of the mass matrix and the forcing alone to
+    ``info["ops"]`` (they are emitted together, in ``rhs_terms``).
+    """
     from appell.codegen.generate import generate  # sympy is imported here, and only here
 
-    return generate(spec, formulation, module_name(spec, formulation), model_id(spec, formulation), progress)
+    return generate(spec, formulation, module_name(spec, formulation), model_id(spec, formulation), progress,
+                    count_parts)
 
 
 def build(spec, formulation: str = "gibbs-appell", *, progress=None) -> "Model":
