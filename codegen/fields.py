@@ -184,17 +184,17 @@ class ShapeIntegrals:
 
     def integrate(self, F: Field):
         """``int_0^1 F dxi`` as a tuple of expressions."""
-        acc = defaultdict(list)
-        for b, c in F.terms.items():
-            s = self.integral(b)
-            for i, x in enumerate(c):
-                acc[i].append(s * x)
-        return tuple(sp.Add(*acc[i]) for i in range(F.dim))
+        return self._contract(F, self.integral)
 
     def evaluate_at_tip(self, F: Field):
+        """``F(1)`` as a tuple of expressions."""
+        return self._contract(F, self.at_tip)
+
+    @staticmethod
+    def _contract(F: Field, value_of):
         acc = defaultdict(list)
         for b, c in F.terms.items():
-            s = self.at_tip(b)
+            s = value_of(b)
             for i, x in enumerate(c):
                 acc[i].append(s * x)
         return tuple(sp.Add(*acc[i]) for i in range(F.dim))
