@@ -39,6 +39,8 @@ def cmd_info(args) -> int:
     print(f"free         {', '.join(model.q_names) or '(none)'}")
     print(f"prescribed   {', '.join(model.prescribed_names) or '(none)'}")
     print(f"points       {', '.join(model.point_names)}")
+    if model.deflection_names:
+        print(f"deflections  {', '.join(model.deflection_names)}")
     print("operations   (after CSE)")
     for name, ops in model.ops.items():
         total = sum(ops.values())
