@@ -295,7 +295,13 @@ class FlexibleLink(LinkModel):
         return sp.Add(*(sec.strain_energy() for sec in self.sections))
 
     def generalized_forces(self):
-        """``-dV/dq`` (including the stiffness change with ``eta``), Kelvin–Voigt and air damping."""
+        """``-dV/dq`` (including the stiffness change with ``eta``), Kelvin–Voigt and air damping.
+
+        Kelvin–Voigt: ``-K_v d2V/dq dq q_dot`` over the modal coordinates (the strain-rate
+        terms at fixed ``xi``). Air damping: a force ``-gamma`` times the transverse velocity of
+        the centreline *relative to the collar frame* per unit length (so an undeformed beam
+        turning rigidly feels none); its power ``-gamma int |v_rel,transverse|^2`` is never positive.
+        """
         V = self.elastic_potential()
         p, n = self.p, self.name
         Q = {}

@@ -31,12 +31,13 @@ import math
 import numpy as np
 import pytest
 import scipy.linalg
+import scipy.sparse
+import scipy.sparse.linalg
+from conftest import rel_err
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 import appell
-
-from conftest import rel_err
 
 # --------------------------------------------------------------------------
 # References (independent of appell.shapes)
@@ -45,12 +46,12 @@ from conftest import rel_err
 BETA_L = (1.8751040687, 4.6940911330, 7.8547574382)  # clamped–free EB, published values
 
 ALU = {"density": 2700.0, "youngs_modulus": 7.0e10, "shear_modulus": 2.6e10, "shear_coefficient": 0.8333}
-STRIP = {"area": 7.5e-4, "Iy": 1.406e-9, "Iz": 1.563e-10}  # seed 000's arm section
+STRIP = {"area": 7.5e-4, "Iy": 1.406e-9, "Iz": 1.563e-10}  # a thin strip (the numbers only need to be consistent)
 
 
 def eb_beta(n):
     """First ``n`` roots of ``1 + cos b cosh b = 0``, bracketed near ``(2k - 1) pi / 2``."""
-    f = lambda b: 1.0 + math.cos(b) * math.cosh(b)  # noqa: E731
+    f = lambda b: 1.0 + math.cos(b) * math.cosh(b)
     return [brentq(f, (k - 0.5) * math.pi - 0.6, (k - 0.5) * math.pi + 0.6, xtol=1e-15) for k in range(1, n + 1)]
 
 
@@ -77,7 +78,7 @@ def tip_mass_beta(mu, bracket=(0.3, 1.9)):
     From ``phi = A (cosh - cos) + B (sinh - sin)`` (clamped), ``phi''(L) = 0`` and
     ``EI phi'''(L) = -M omega^2 phi(L)`` with ``M omega^2 / EI = mu b^4 / L^3``.
     """
-    f = lambda b: 1.0 + math.cos(b) * math.cosh(b) + mu * b * (math.cos(b) * math.sinh(b) - math.sin(b) * math.cosh(b))  # noqa: E731
+    f = lambda b: 1.0 + math.cos(b) * math.cosh(b) + mu * b * (math.cos(b) * math.sinh(b) - math.sin(b) * math.cosh(b))
     return brentq(f, *bracket, xtol=1e-15)
 
 
@@ -92,24 +93,30 @@ def timoshenko_fe(L, rhoA, rhoI, EI, kGA, n_el=400, tip_mass=0.0, count=6):
 
     def solve(n):
         h = L / n
-        N = 2 * (n + 1)
-        K = np.zeros((N, N))
-        M = np.zeros((N, N))
         kb = EI / h * np.array([[0, 0, 0, 0], [0, 1, 0, -1], [0, 0, 0, 0], [0, -1, 0, 1]], float)
         B = np.array([-1.0 / h, -0.5, 1.0 / h, -0.5])
-        ks = kGA * h * np.outer(B, B)
+        ke = kb + kGA * h * np.outer(B, B)
         m2 = h / 6.0 * np.array([[2.0, 1.0], [1.0, 2.0]])
         me = np.zeros((4, 4))
         me[np.ix_([0, 2], [0, 2])] = rhoA * m2
         me[np.ix_([1, 3], [1, 3])] = rhoI * m2
+        rows, cols, kv, mv = [], [], [], []
         for e in range(n):
-            idx = slice(2 * e, 2 * e + 4)
-            K[idx, idx] += kb + ks
-            M[idx, idx] += me
-        M[-2, -2] += tip_mass
-        free = slice(2, N)  # clamp v and psi at node 0
-        w2 = scipy.linalg.eigh(K[free, free], M[free, free], eigvals_only=True, subset_by_index=[0, count - 1])
-        return np.sqrt(w2)
+            dofs = np.arange(2 * e, 2 * e + 4)
+            rows.append(np.repeat(dofs, 4))
+            cols.append(np.tile(dofs, 4))
+            kv.append(ke.ravel())
+            mv.append(me.ravel())
+        N = 2 * (n + 1)
+        rows, cols = np.concatenate(rows), np.concatenate(cols)
+        K = scipy.sparse.coo_matrix((np.concatenate(kv), (rows, cols)), shape=(N, N)).tocsc()
+        M = scipy.sparse.coo_matrix((np.concatenate(mv), (rows, cols)), shape=(N, N)).tolil()
+        M[N - 2, N - 2] += tip_mass
+        free = np.arange(2, N)  # clamp v and psi at node 0
+        K, M = K[free][:, free], M.tocsc()[free][:, free]
+        # shift-invert about 0: the lowest frequencies stay accurate however stiff the shear is
+        w2 = scipy.sparse.linalg.eigsh(K, k=count, M=M, sigma=0.0, which="LM", return_eigenvectors=False, tol=1e-14)
+        return np.sqrt(np.sort(w2))
 
     coarse, fine = solve(n_el), solve(2 * n_el)
     return (4.0 * fine - coarse) / 3.0
@@ -239,12 +246,22 @@ def random_flexible_state(rng, model, modal=0.02, eta_range=0.55):
 
 
 def perturbed_start(model, rng, modal=1e-3, modal_rate=0.02):
+    """The spec's start with random modal deflections and rates, mode ``j`` scaled by ``1 / j^2``
+    (so the stiff higher modes do not carry most of the energy)."""
     x0 = model.x0.copy()
     n = len(model.q_names)
     idx = modal_indices(model)
-    x0[idx] = rng.normal(size=len(idx)) * modal
-    x0[[n + k for k in idx]] = rng.normal(size=len(idx)) * modal_rate
+    scale = np.array([1.0 / int(model.q_names[k][-1]) ** 2 for k in idx])
+    x0[idx] = rng.normal(size=len(idx)) * modal * scale
+    x0[[n + k for k in idx]] = rng.normal(size=len(idx)) * modal_rate * scale
     return x0
+
+
+def elastic_energy(model, t, x, p=None):
+    """The strain energy: ``V`` minus ``V`` with a zero Young's modulus (gravity only)."""
+    p = dict(p or {})
+    names = [n for n in model.param_names if n.endswith(".youngs_modulus")]
+    return model.energy(t, x, p)[1] - model.energy(t, x, {**p, **{n: 0.0 for n in names}})[1]
 
 
 def energy_run(model, x0, t_end, p=None):
@@ -318,7 +335,7 @@ def test_tip_mass_frequency_equation_matches_finite_elements():
     for mu in (0.0, 0.2, 1.0):
         b = tip_mass_beta(mu)
         w_ref = b**2 * math.sqrt(EI / (rhoA * L**4))
-        r = L / 1e4  # slender enough for Euler–Bernoulli to 1e-7
+        r = L / 3e3  # slender enough for Euler–Bernoulli to ~1e-6 in the first mode
         w_fe = timoshenko_fe(L, rhoA, rhoA * r**2, EI, EI / r**2 / TBT_GAMMA, n_el=200, tip_mass=mu * rhoA * L,
                              count=1)[0]
         assert abs(w_fe / w_ref - 1.0) < 1e-5, (mu, w_fe, w_ref)
@@ -348,20 +365,28 @@ def test_clamped_link_with_tip_mass_first_frequency(build_model, mu):
 
 
 def test_timoshenko_finite_elements_reach_euler_bernoulli():
+    """The FE reference tends to EB as the slenderness grows, with the O((r/L)^2) gap of shear
+    and rotary inertia; and shows the published shear effect at L/r = 10."""
     L, rhoA, EI = 1.0, 2.0, 10.0
-    r = L / 1e4
-    rhoI = rhoA * r**2
-    kGA = EI / r**2 / TBT_GAMMA
-    w = timoshenko_fe(L, rhoA, rhoI, EI, kGA, n_el=200, count=3)
     ref = np.array(BETA_L) ** 2 * math.sqrt(EI / (rhoA * L**4))
-    assert np.abs(w / ref - 1.0).max() < 1e-5, (w, ref)
-    # and at L/r = 10 shear and rotary inertia lower the frequencies noticeably
+    gaps = {}
+    for s in (3e2, 1e3, 3e3):
+        r = L / s
+        w = timoshenko_fe(L, rhoA, rhoA * r**2, EI, EI / r**2 / TBT_GAMMA, n_el=200, count=3)
+        gaps[s] = w / ref - 1.0
+        assert np.all(gaps[s] < 0.0)  # shear and rotary inertia only lower the frequencies
+    assert np.abs(gaps[3e3]).max() < 3e-5, gaps
+    # the gap scales as (r / L)^2
+    assert np.allclose(gaps[3e2] / gaps[1e3], (1e3 / 3e2) ** 2, rtol=0.02), gaps
+    # at L/r = 10 the lowering is large
     r = L / 10.0
     w10 = timoshenko_fe(L, rhoA, rhoA * r**2, EI, EI / r**2 / TBT_GAMMA, n_el=200, count=3)
-    assert np.all(w10 < 0.97 * ref)
+    assert np.all(w10 < 0.95 * ref)
 
 
-@pytest.mark.parametrize("slenderness", [10.0, 20.0, 50.0])
+# building a Timoshenko model takes ~15 s here (its shape integrals), so two of three are slow
+@pytest.mark.parametrize("slenderness", [pytest.param(10.0, marks=pytest.mark.slow), 20.0,
+                                         pytest.param(50.0, marks=pytest.mark.slow)])
 def test_clamped_timoshenko_frequencies(build_model, slenderness):
     spec = clamped_tbt_spec(slenderness)
     model = build_model(spec)
@@ -379,9 +404,9 @@ def test_clamped_timoshenko_frequencies(build_model, slenderness):
     expect = np.repeat(ref, 2)
     err = np.abs(got / expect - 1.0)[np.repeat(below, 2)]
     assert err.max() < 1e-3, f"L/r = {slenderness}: {got} vs {expect} (rel {err})"
-    # and the shear matters: Euler–Bernoulli would be off by more than the tolerance
+    # and shear and rotary inertia matter: Euler–Bernoulli would be off by far more than the tolerance
     eb = np.array(BETA_L) ** 2 * math.sqrt(E * I / (rho * A * TBT_L**4))
-    assert np.abs(ref[0] / eb[0] - 1.0) > 3e-3 or slenderness > 40
+    assert np.abs(ref / eb - 1.0).max() > 0.05
 
 
 # --------------------------------------------------------------------------
@@ -395,29 +420,28 @@ def _check_conservation(model, seed, t_end):
     sol, TV = energy_run(model, x0, t_end)
     E = TV.sum(axis=1)
     drift = np.abs(E - E[0]).max() / TV[:, 0].max()
-    n = len(model.q_names)
     ie = model.q_names.index("arm.eta")
     assert np.all(np.abs(sol.y[ie]) < 0.6), "the slide ran out of the beam"
     # the run exchanges energy: kinetic energy changes, the beam deflects and slides
-    assert np.ptp(TV[:, 0]) > 1e-3 * TV[:, 0].max()
+    assert np.ptp(TV[:, 0]) > 1e-2 * TV[:, 0].max()
+    Vel = [elastic_energy(model, t, x) for t, x in zip(sol.t[::20], sol.y.T[::20])]
+    assert np.ptp(Vel) > 1e-3 * TV[:, 0].max()
     assert np.ptp(sol.y[ie]) > 0.02
     idx = modal_indices(model)
     assert np.abs(sol.y[idx]).max() > 1e-3
     return drift, sol, TV
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("stiffening", [True, False], ids=["stiffening", "no-stiffening"])
 def test_energy_is_conserved_free_rp_flexible_link(build_model, stiffening):
     model = build_model(rp_spec(stiffening))
-    drift, sol, TV = _check_conservation(model, 5, 1.0)
+    drift, _, _ = _check_conservation(model, 5, 1.0)
     assert drift < 1e-7, f"relative energy drift {drift:.3e} over 1 s"
 
 
-@pytest.mark.slow
 def test_energy_is_conserved_flexible_link_carrying_a_rigid_link(build_model):
     model = build_model(rp_spec(True, second=True))
-    drift, sol, TV = _check_conservation(model, 6, 0.6)
+    drift, sol, _ = _check_conservation(model, 6, 0.6)
     ih = model.q_names.index("hand.q")
     assert np.ptp(sol.y[ih]) > 0.3
     assert drift < 1e-7, f"relative energy drift {drift:.3e} over 0.6 s"
@@ -447,18 +471,18 @@ def _power_balance(model, p_damped, x0, t_end):
     return E - E[0], sol.y[-1], TV
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("case", ["kelvin-voigt", "air", "both"])
 def test_power_balance_with_damping(build_model, case):
     model = build_model(rp_spec(True))
     rng = np.random.default_rng(21)
     x0 = perturbed_start(model, rng, modal=3e-3, modal_rate=0.1)
-    p = {"arm.kelvin_voigt": 4e-3 if case != "air" else 0.0, "arm.air": 0.3 if case != "kelvin-voigt" else 0.0}
+    p = {"arm.kelvin_voigt": 4e-3 if case != "air" else 0.0, "arm.air": {"air": 1.0, "both": 0.3}.get(case, 0.0)}
     dE, W, TV = _power_balance(model, p, x0, 0.5)
     dissipated = -W[-1]
     assert dissipated > 0.0 and np.all(np.diff(W) <= 1e-15 * dissipated), "damping must only dissipate"
-    # a meaningful fraction of the energy the damping can reach (elastic + kinetic)
-    assert dissipated > 0.01 * TV[0, 0]
+    # a meaningful fraction of the energy the damping can reach (kinetic + elastic)
+    reachable = TV[0, 0] + elastic_energy(model, 0.0, x0, p)
+    assert dissipated > 0.02 * reachable, (dissipated, reachable)
     err = np.abs(dE - W).max() / dissipated
     assert err < 1e-6, f"{case}: |E(t) - E(0) - W(t)| / W = {err:.3e} (dissipated {dissipated:.4e} J)"
 
@@ -536,8 +560,8 @@ def test_compiled_equals_lambdified_prescribed_coordinates(build_model):
     p = {"gravity_x": 1.0, "gravity_y": -2.0, "gravity_z": -9.0, "arm.kelvin_voigt": 2e-3, "arm.air": 0.2}
     worst = _compare_lambdified(model, spec, states, times, p)
     assert max(worst.values()) < 1e-10, worst
-    # the prescribed motion is really in: inverse dynamics has efforts for both prescribed coordinates
-    assert model.prescribed_names == ["arm.q", "arm.eta"] or set(model.prescribed_names) == {"arm.q", "arm.eta"}
+    # both coordinates are prescribed: inverse dynamics returns their efforts after the modal ones
+    assert set(model.prescribed_names) == {"arm.q", "arm.eta"} and len(model.effort_names) == n + 2
 
 
 @pytest.mark.parametrize("stiffening", [True, False])
@@ -560,7 +584,8 @@ def test_mass_matrix_spd_with_prescribed_sliding(build_model, stiffening):
 # --------------------------------------------------------------------------
 
 
-def _first_bending(omega_ref=None):
+def _first_bending():
+    """In-plane first frequency of the spinning link at rest (tip-mass equation)."""
     rhoA = ALU["density"] * STRIP["area"]
     b = tip_mass_beta(SPIN_PAYLOAD / (rhoA * SPIN_L))
     return b**2 * math.sqrt(ALU["youngs_modulus"] * STRIP["Iz"] / (rhoA * SPIN_L**4))
@@ -578,13 +603,13 @@ def test_spinning_beam_above_first_frequency(build_model, stiffening):
     p = model.params(None)
     limit = 0.05 * SPIN_L
 
-    def escape(t, x):
+    def escape(t, x, p):
         return abs(model.points(t, x, p)["arm.tip_v"]) - 2.0 * limit
 
     escape.terminal = True
-    t_end = 4.0
-    sol = solve_ivp(model.rhs, (0.0, t_end), x0, method="DOP853", rtol=1e-9, atol=1e-12, args=(p,),
-                    events=escape, max_step=0.01)
+    t_end = 3.0  # about 20 periods of the stiffened first mode
+    sol = solve_ivp(model.rhs, (0.0, t_end), x0, method="DOP853", rtol=1e-8, atol=1e-11, args=(p,),
+                    events=escape, t_eval=np.linspace(0.0, t_end, 3001))
     assert sol.success, sol.message
     tip_v = np.array([model.points(t, x, p)["arm.tip_v"] for t, x in zip(sol.t, sol.y.T)])
     tip_w = np.array([model.points(t, x, p)["arm.tip_w"] for t, x in zip(sol.t, sol.y.T)])
@@ -610,8 +635,9 @@ def test_spinning_beam_above_first_frequency(build_model, stiffening):
 # --------------------------------------------------------------------------
 
 
-def _spinning_stiffness_reference(Omega, l, rhoA, E, Iz, Iy, Mp, n):
-    """``(K_vv, K_ww, M_vv, sign)`` from the exact EB eigenfunctions of ``x / l``."""
+def _spinning_beam_matrices(l, rhoA, E, Iz, Iy, Mp, n):
+    """``(K_el_v, K_el_w, K_geo, M_vv, phi(1))`` from the exact EB eigenfunctions of ``x / l``;
+    ``K_geo`` per ``Omega^2``."""
     beta = eb_beta(n)
     xi, w = gauss(200)
     phi = np.array([eb_mode(b, xi) for b in beta])
@@ -619,40 +645,47 @@ def _spinning_stiffness_reference(Omega, l, rhoA, E, Iz, Iy, Mp, n):
     d2 = np.array([eb_mode(b, xi, 2) for b in beta]) / l**2
     tip = np.array([eb_mode(b, 1.0) for b in beta])
     x = l * xi
-    P = rhoA * Omega**2 * (l**2 - x**2) / 2.0 + Mp * Omega**2 * l
-    K_geo = (d1 * P * w * l) @ d1.T
+    P = rhoA * (l**2 - x**2) / 2.0 + Mp * l  # centrifugal axial force per Omega^2
+    K_geo = (d1 * P * w * l) @ d1.T  # int_0^l P phi_j' phi_k' dx
     M_vv = rhoA * l * (phi * w) @ phi.T + Mp * np.outer(tip, tip)
     K_el_v = E * Iz * l * (d2 * w) @ d2.T
     K_el_w = E * Iy * l * (d2 * w) @ d2.T
-    return K_el_v + Omega**2 * (K_geo - M_vv), K_el_w + Omega**2 * K_geo, M_vv, tip
+    return K_el_v, K_el_w, K_geo, M_vv, tip
 
 
 @pytest.mark.parametrize("ratio", [0.7, 2.5])
 def test_stiffening_equals_centrifugal_axial_force(build_model, ratio):
+    """K = -df/dq of the spinning beam at a = 0: ``K_vv = K_el + Omega^2 (K_geo - M_vv)``,
+    ``K_ww = K_el + Omega^2 K_geo``; errors measured against each mode's elastic stiffness."""
     Omega = ratio * _first_bending()
     model = build_model(spin_spec(Omega, True))
     n = len(model.q_names)
     rhoA = ALU["density"] * STRIP["area"]
     x0 = np.zeros(2 * n)
-    modes = model.modes(0.7, x0)
+    t = 0.7
+    modes = model.modes(t, x0)
     iv = [model.q_names.index(f"arm.v{j}") for j in (1, 2, 3)]
     iw = [model.q_names.index(f"arm.w{j}") for j in (1, 2, 3)]
-    Kv, Kw, Mvv, tip = _spinning_stiffness_reference(Omega, SPIN_L, rhoA, ALU["youngs_modulus"], STRIP["Iz"],
-                                                     STRIP["Iy"], SPIN_PAYLOAD, 3)
-    # the modes' signs, from the tip deflection of each unit modal coordinate
+    Kel_v, Kel_w, Kgeo, Mvv, tip = _spinning_beam_matrices(SPIN_L, rhoA, ALU["youngs_modulus"], STRIP["Iz"],
+                                                           STRIP["Iy"], SPIN_PAYLOAD, 3)
+    # the modes' signs, from the tip deflection of each modal coordinate alone
     sv, sw = [], []
     for j in range(3):
         for idx, signs, key in ((iv, sv, "arm.tip_v"), (iw, sw, "arm.tip_w")):
             x = x0.copy()
             x[idx[j]] = 1e-6
-            signs.append(np.sign(model.points(0.7, x)[key] / 1e-6 * tip[j]))
+            signs.append(np.sign(model.points(t, x)[key] / 1e-6 * tip[j]))
     Dv, Dw = np.diag(sv), np.diag(sw)
-    K = modes.K
-    assert rel_err(modes.M[np.ix_(iv, iv)], Dv @ Mvv @ Dv) < 1e-9
-    err_v = rel_err(K[np.ix_(iv, iv)], Dv @ Kv @ Dv)
-    err_w = rel_err(K[np.ix_(iw, iw)], Dw @ Kw @ Dw)
-    assert err_v < 1e-6, f"in-plane K at Omega = {Omega:.3f}: rel {err_v:.2e}\n{K[np.ix_(iv, iv)]}\n{Dv @ Kv @ Dv}"
-    assert err_w < 1e-6, f"out-of-plane K at Omega = {Omega:.3f}: rel {err_w:.2e}\n{K[np.ix_(iw, iw)]}\n{Dw @ Kw @ Dw}"
-    assert np.abs(K[np.ix_(iv, iw)]).max() < 1e-9 * np.abs(K).max()
-    # the centrifugal terms are a sizeable part of K, so the check discriminates
-    assert rel_err(Kv + Omega**2 * Mvv, Kv) > 1e-2
+    K, M = modes.K, modes.M
+    ref_v = Dv @ (Kel_v + Omega**2 * (Kgeo - Mvv)) @ Dv
+    ref_w = Dw @ (Kel_w + Omega**2 * Kgeo) @ Dw
+    Sv, Sw = np.diag(np.diag(Kel_v) ** -0.5), np.diag(np.diag(Kel_w) ** -0.5)
+    err_v = np.abs(Sv @ (K[np.ix_(iv, iv)] - ref_v) @ Sv).max()
+    err_w = np.abs(Sw @ (K[np.ix_(iw, iw)] - ref_w) @ Sw).max()
+    assert rel_err(M[np.ix_(iv, iv)], Dv @ Mvv @ Dv) < 1e-9
+    assert err_v < 1e-6, f"in-plane K at Omega = {Omega:.4f}: {err_v:.2e}\n{K[np.ix_(iv, iv)]}\n{ref_v}"
+    assert err_w < 1e-6, f"out-of-plane K at Omega = {Omega:.4f}: {err_w:.2e}\n{K[np.ix_(iw, iw)]}\n{ref_w}"
+    assert np.abs(Sv @ K[np.ix_(iv, iw)] @ Sw).max() < 1e-8  # the planes do not couple at a = 0
+    # the centrifugal terms are a sizeable part of K, and the in-plane softening is present
+    assert np.abs(Sv @ (Omega**2 * (Kgeo - Mvv)) @ Sv).max() > 0.05
+    assert np.abs(Sv @ (Omega**2 * Mvv) @ Sv).max() > 0.1

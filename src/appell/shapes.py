@@ -235,6 +235,7 @@ class ShapeFunctions:
             out[i] = top * np.sum(w * self("phi", j, 1, nodes) * self("phi", k, 1, nodes))
         return out
 
+    @functools.lru_cache(maxsize=None)
     def integral(self, key: str) -> float:
         x, w = _gauss()
         values = np.ones_like(x)
@@ -242,6 +243,7 @@ class ShapeFunctions:
             values = values * self.factor(f, x)
         return float(np.sum(w * values))
 
+    @functools.lru_cache(maxsize=None)
     def at_tip(self, key: str) -> float:
         value = 1.0
         for f in parse_key(key):
@@ -254,8 +256,14 @@ def link_shapes(link) -> ShapeFunctions:
     if link.beam == "timoshenko":
         r = np.sqrt(min(link.section.Iy, link.section.Iz) / link.section.area)
         gamma = link.material.youngs_modulus / (link.material.shear_coefficient * link.material.shear_modulus)
-        return ShapeFunctions("timoshenko", link.modes, link.front_length / r, gamma)
-    return ShapeFunctions("euler-bernoulli", link.modes)
+        return _shapes("timoshenko", link.modes, float(link.front_length / r), float(gamma))
+    return _shapes("euler-bernoulli", link.modes, None, None)
+
+
+@functools.lru_cache(maxsize=64)
+def _shapes(theory, modes, slenderness, gamma):
+    # the Timoshenko roots take a scan of the frequency equation: find them once per beam
+    return ShapeFunctions(theory, modes, slenderness, gamma)
 
 
 _SHAPE_PARAM = re.compile(r"^(?P<link>[A-Za-z_]\w*)\.(?P<section>front|tail)\.(?P<kind>int|at1)\[(?P<key>[^\]]+)\]$")
