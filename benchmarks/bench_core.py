@@ -5,7 +5,8 @@
 run it, and :mod:`benchmarks.__main__` runs it without asv. The expensive
 part, deriving, emitting and compiling a model, happens once per ``N`` in the
 shared :class:`ChainFixture` (the idea of Pinocchio's ``ModelFixture``), and
-each pipeline stage is timed on its own there:
+each pipeline stage is timed on its own there, by :class:`TimedBuild` (which
+:mod:`benchmarks.bench_flexible` shares):
 
 - derivation (sympy, recursive Gibbs–Appell) and C emission, as reported by
   ``generate_sources``;
@@ -51,6 +52,8 @@ def total_ops(ops: dict) -> int:
 
 
 _scratch_root: Path | None = None
+#: the memo tables of every fixture class, emptied by :func:`cleanup`
+FIXTURE_CACHES: list[dict] = []
 
 
 def scratch_root() -> Path:
@@ -62,12 +65,13 @@ def scratch_root() -> Path:
 
 
 def cleanup() -> None:
-    """Remove the fresh caches made by this process (the loaded extensions keep working)."""
+    """Remove the fresh caches made by this process (the loaded extensions keep working) and forget the fixtures."""
     global _scratch_root
     if _scratch_root is not None:
         shutil.rmtree(_scratch_root, ignore_errors=True)
         _scratch_root = None
-    ChainFixture._cache.clear()
+    for cache in FIXTURE_CACHES:
+        cache.clear()
 
 
 @contextlib.contextmanager
@@ -83,6 +87,81 @@ def fresh_cache(tag: str):
             os.environ.pop("APPELL_CACHE", None)
         else:
             os.environ["APPELL_CACHE"] = old
+
+
+def forget_shape_caches() -> None:
+    """Empty the memo tables of :mod:`appell.shapes` (mode roots, shape functions, integrals).
+
+    They live for the process, so without this a model built after one with the
+    same beams would time its ``Model()`` without the shape integrals, which a
+    fresh process (a user loading the model) always computes.
+    """
+    from appell import shapes
+
+    for obj in list(vars(shapes).values()):
+        members = vars(obj).values() if isinstance(obj, type) else (obj,)
+        for member in members:
+            if callable(getattr(member, "cache_clear", None)):
+                member.cache_clear()
+
+
+class TimedBuild:
+    """One spec derived, emitted and compiled into a fresh empty cache, each stage timed.
+
+    The shared core of the fixtures (:class:`ChainFixture`,
+    :class:`benchmarks.bench_flexible.FlexibleFixture`). Attributes:
+    ``derive_seconds`` and ``emit_seconds`` as ``generate_sources`` reports them,
+    ``compile_seconds`` of ``compile_module`` into a new ``APPELL_CACHE`` (a cache
+    hit raises, so a real build is always timed), ``build_seconds`` their sum;
+    ``ops[function]`` the add/mul/div/call counts and their ``total`` for
+    :data:`OPS_FUNCTIONS`, counted outside the timed emission (``count_seconds``);
+    ``eom``, ``module``, ``model`` (an :class:`appell.models.Model`, whose
+    construction from cold shape caches takes ``model_seconds``, not part of
+    ``build_seconds``) and ``nq``.
+
+    ``tag`` names the fresh cache directory; ``progress`` is an optional callable
+    given one line per stage.
+    """
+
+    def __init__(self, spec, tag: str, progress=None):
+        from appell.extensions import compile_module
+        from appell.models import Model, generate_sources, module_name
+
+        say = progress or (lambda msg: None)
+        files, info = generate_sources(spec, progress=progress)
+        self.derive_seconds = float(info["derive_seconds"])
+        self.emit_seconds = float(info["emit_seconds"])
+        self.eom = info["eom"]
+        name = module_name(spec)
+        # M and f are emitted together (rhs_terms); count each alone, outside the timed emission
+        from appell.codegen.emit import emit
+
+        say("counting the ops of mass_matrix and forcing apart (untimed) ...")
+        start = time.perf_counter()
+        _, parts = emit(self.eom, name, count_parts=True)
+        self.count_seconds = time.perf_counter() - start
+        self.ops = {fn: {k: int(parts["ops"][fn].get(k, 0)) for k in OP_KINDS} for fn in OPS_FUNCTIONS}
+        for o in self.ops.values():
+            o["total"] = total_ops(o)
+
+        with fresh_cache(tag) as cache:
+            say(f"compiling {name} into a fresh cache ...")
+            start = time.perf_counter()
+            module = compile_module(name, files)
+            self.compile_seconds = time.perf_counter() - start
+            if not any(p.name.startswith(f"{name}-") for p in cache.iterdir()):
+                # compile_module answered from its in-process table: no compile was timed
+                raise RuntimeError(f"{name} was not compiled into the fresh cache {cache}; the compile time is void")
+        say(f"compiled in {self.compile_seconds:.1f} s")
+        self.build_seconds = self.derive_seconds + self.emit_seconds + self.compile_seconds
+        self.module = module
+        # Model() computes the default parameters, shape integrals included; a user pays it on every load
+        say("making the Model (default parameters, shape integrals) ...")
+        forget_shape_caches()
+        start = time.perf_counter()
+        self.model = Model(module, spec)
+        self.model_seconds = time.perf_counter() - start
+        self.nq = len(self.model.q_names)
 
 
 class ChainFixture:
@@ -103,36 +182,13 @@ class ChainFixture:
     def __init__(self, n: int):
         import pinocchio as pin
 
-        from appell.extensions import compile_module
-        from appell.models import Model, generate_sources, module_name
-
         self.n = n
         self.spec = revolute_chain(n)
-        files, info = generate_sources(self.spec)
-        self.derive_seconds = float(info["derive_seconds"])
-        self.emit_seconds = float(info["emit_seconds"])
-        # M and f are emitted together (rhs_terms); count each alone, outside the timed emission
-        from appell.codegen.emit import emit
-
-        _, parts = emit(info["eom"], module_name(self.spec), count_parts=True)
-        self.ops = {name: {k: int(parts["ops"][name].get(k, 0)) for k in OP_KINDS} for name in OPS_FUNCTIONS}
-        for o in self.ops.values():
-            o["total"] = total_ops(o)
-        eom = info["eom"]
-
-        name = module_name(self.spec)
-        with fresh_cache(f"N{n}") as cache:
-            start = time.perf_counter()
-            module = compile_module(name, files)
-            self.compile_seconds = time.perf_counter() - start
-            if not any(p.name.startswith(f"{name}-") for p in cache.iterdir()):
-                # compile_module answered from its in-process table: no compile was timed
-                raise RuntimeError(f"{name} was not compiled into the fresh cache {cache}; the compile time is void")
-        self.build_seconds = self.derive_seconds + self.emit_seconds + self.compile_seconds
-
-        self.model = Model(module, self.spec)
-        self.module = module
-        self.nq = len(self.model.q_names)
+        built = TimedBuild(self.spec, f"N{n}")
+        self.derive_seconds, self.emit_seconds = built.derive_seconds, built.emit_seconds
+        self.compile_seconds, self.build_seconds = built.compile_seconds, built.build_seconds
+        self.ops, self.model, self.module, self.nq = built.ops, built.model, built.module, built.nq
+        eom = built.eom
 
         start = time.perf_counter()
         lam = eom.lambdify()
@@ -187,6 +243,9 @@ class ChainFixture:
             "u": self.u,
             "c_u": self.c_u,
         }
+
+
+FIXTURE_CACHES.append(ChainFixture._cache)
 
 
 class RevoluteChain:

@@ -1,4 +1,5 @@
-"""Spec builders for the benchmarks: spatial revolute chains and their Pinocchio twins.
+"""Spec builders for the benchmarks: spatial revolute chains and their Pinocchio twins,
+and spatial chains of flexible links on RP joints.
 
 A chain of ``N`` rigid links, each on a revolute joint ``"R"``. Successive
 collar frames are twisted by ``+-pi/2`` about the parent's x axis (roll), so
@@ -12,6 +13,12 @@ inertia tensors ``Q diag(I1, I2, I3) Q^T`` with principal moments in
 The same numbers go to appell (:func:`revolute_chain`) and to Pinocchio
 (:func:`pinocchio_model`), so ``model.rhs`` and ``pin.aba`` compute the same
 thing; :func:`check_against_pinocchio` says by how much they differ.
+
+:func:`flexible_chain` builds ``N`` flexible aluminium beams, each on a joint
+``"RP"`` (it turns about the collar's z axis and slides through the collar
+along x), rolled like the rigid chain; there is no external tool for such
+links, so it has no twin. :func:`random_flexible_state` is its small random
+state, :func:`yuksel_fig2` the Fig. 2 model of the examples.
 """
 
 from __future__ import annotations
@@ -132,3 +139,87 @@ def check_against_pinocchio(model, pin_model, rng: np.random.Generator, samples:
         ref = pin.aba(pin_model, data, q, qd, np.zeros(nq))
         worst = max(worst, float(np.abs(qdd - ref).max() / max(np.abs(ref).max(), 1e-300)))
     return worst
+
+
+# -- flexible chains -------------------------------------------------------------
+
+#: beam theories of the flexible benchmark, and their short tags in spec names
+THEORIES = {"euler-bernoulli": "eb", "timoshenko": "tbt"}
+#: assumed modes per bending direction (local y and z) of every flexible link
+FLEX_MODES = 2
+#: one flexible link of the benchmark chain: an aluminium beam of 0.8 m, 0.5 m of it
+#: in front of the collar at eta = 0, rigid tail, 0.1 kg payload at the tip
+FLEX_LINK = {
+    "length": 0.8,
+    "front_length": 0.5,
+    "modes": FLEX_MODES,
+    "tail": "rigid",
+    "rotary_inertia": True,
+    "stiffening": True,
+    "material": {"density": 2700.0, "youngs_modulus": 7.0e10, "shear_modulus": 2.6e10, "shear_coefficient": 0.8333},
+    "section": {"area": 7.5e-4, "Iy": 1.406e-7, "Iz": 1.563e-8},
+    "payload": {"mass": 0.1},
+}
+#: collar of link i in the (deformed) tip frame of link i - 1, before the roll (m)
+FLEX_OFFSET = [0.0, 0.0, 0.05]
+#: the Fig. 2 model of Yuksel & Gurgoze (1997), relative to the repository root
+FIG2_TOML = "examples/yuksel1997_fig2.toml"
+
+
+def flexible_chain_dict(n: int, theory: str = "euler-bernoulli") -> dict:
+    """The spec dict of a spatial chain of ``n`` flexible links on free RP joints.
+
+    Every link is :data:`FLEX_LINK` with beam theory ``theory``
+    (``"euler-bernoulli"`` or ``"timoshenko"``); its collar sits at
+    :data:`FLEX_OFFSET` in the previous link's tip frame, rolled by ``+pi/2``
+    (even ``i``) or ``-pi/2`` (odd ``i``) as in :func:`revolute_chain_dict`, so
+    neighbouring joint axes are perpendicular. Gravity is on. Nothing is random.
+    """
+    if n < 1:
+        raise ValueError(f"a chain needs at least one link, got n = {n}")
+    if theory not in THEORIES:
+        raise ValueError(f"theory must be one of {sorted(THEORIES)}, got {theory!r}")
+    links = []
+    for i in range(n):
+        roll = math.pi / 2 if i % 2 == 0 else -math.pi / 2
+        links.append({"name": f"l{i}", "joint": "RP", "offset": {"xyz": list(FLEX_OFFSET), "rpy": [roll, 0.0, 0.0]},
+                      "beam": theory, **{k: (dict(v) if isinstance(v, dict) else v) for k, v in FLEX_LINK.items()}})
+    return {"name": f"bench_flex{n}_{THEORIES[theory]}", "gravity": [0.0, 0.0, -9.81], "link": links}
+
+
+def flexible_chain(n: int, theory: str = "euler-bernoulli"):
+    """The validated :class:`appell.Spec` of :func:`flexible_chain_dict`."""
+    import appell
+
+    return appell.Spec.from_dict(flexible_chain_dict(n, theory), source=f"<benchmark flexible chain {theory} N={n}>")
+
+
+def yuksel_fig2(root=None):
+    """The :class:`appell.Spec` of ``examples/yuksel1997_fig2.toml`` (``root``: repository root)."""
+    from pathlib import Path
+
+    import appell
+
+    root = Path(__file__).resolve().parents[1] if root is None else Path(root)
+    return appell.Spec.from_toml(root / FIG2_TOML)
+
+
+def random_flexible_state(layout, rng: np.random.Generator) -> np.ndarray:
+    """A small random state ``x = [q, q_dot]`` over ``layout.q_names`` (:class:`appell.layout.Layout`).
+
+    Joint angles in ``[-pi, pi]`` rad, slides ``eta`` in ``[-0.05, 0.05]`` m, joint
+    rates in ``[-0.1, 0.1]`` rad/s or m/s; modal coordinates and their rates in
+    ``[-1e-3, 1e-3]`` (m, m/s: small deflections of a beam a metre long).
+    """
+    q, qd = [], []
+    for c in layout.free:
+        if c.kind == "q":
+            q.append(rng.uniform(-math.pi, math.pi))
+            qd.append(rng.uniform(-0.1, 0.1))
+        elif c.kind == "eta":
+            q.append(rng.uniform(-0.05, 0.05))
+            qd.append(rng.uniform(-0.1, 0.1))
+        else:
+            q.append(rng.uniform(-1e-3, 1e-3))
+            qd.append(rng.uniform(-1e-3, 1e-3))
+    return np.array(q + qd, dtype=float)

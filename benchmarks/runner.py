@@ -1,4 +1,12 @@
-"""Run :class:`~benchmarks.bench_core.RevoluteChain` without asv; write JSON and markdown.
+"""Run the benchmarks without asv; write JSON and markdown.
+
+Two suites: ``core`` (:class:`~benchmarks.bench_core.RevoluteChain`, rigid
+revolute chains against Pinocchio and sympy lambdify) and ``flexible``
+(:class:`~benchmarks.bench_flexible.FlexibleChain` and
+:class:`~benchmarks.bench_flexible.YukselFig2`, flexible RP links, no external
+reference). ``results.json`` keeps the core rows at the top level (``rows``,
+``fits``) and the flexible ones under ``flexible``; ``targets`` lists the
+targets of every suite that ran, each with its ``suite``.
 
 Evaluation timings use :mod:`timeit` on the bare statements of
 ``RevoluteChain.STATEMENTS`` (garbage collector off, as timeit does): the loop
@@ -25,8 +33,10 @@ from pathlib import Path
 
 import numpy as np
 
+from . import bench_flexible
 from .bench_core import OPS_FUNCTIONS, QUICK_SIZES, SIZES, RevoluteChain, cleanup
-from .chains import FRONT_LENGTH, SEED
+from .bench_flexible import FlexibleChain, FlexibleFixture, YukselFig2
+from .chains import FIG2_TOML, FLEX_LINK, FLEX_MODES, FLEX_OFFSET, FRONT_LENGTH, SEED
 
 #: timeit settings: (seconds of one repeat at least, number of repeats)
 FULL_TIMING = (0.2, 5)
@@ -45,6 +55,12 @@ BUILD_LIMITS = {6: 15.0, 12: 60.0}  # N -> seconds for derive + emit + compile
 #: link adds the same number of ops.
 LINEAR_FIT_TOL = 0.05
 LINEAR_FIT_GAIN = 2.0
+#: flexible targets: (theory, N) of the chain judged, build seconds, rhs µs from Python
+FLEX_TARGET_CASE = ("euler-bernoulli", 3)
+FLEX_BUILD_LIMIT = 60.0
+FLEX_RHS_US_LIMIT = 10.0
+
+SUITES = ("core", "flexible")
 
 
 def _say(msg: str) -> None:
@@ -131,7 +147,7 @@ def _status(ok: bool | None) -> str:
 
 
 def evaluate_targets(rows: list[dict], fits: dict) -> list[dict]:
-    """The issue's targets with the measured numbers and met / not met / not evaluated."""
+    """The core issue's targets with the measured numbers and met / not met / not evaluated."""
     by_n = {r["N"]: r for r in rows}
     targets = []
 
@@ -188,7 +204,35 @@ def evaluate_targets(rows: list[dict], fits: dict) -> list[dict]:
         "detail": detail,
         "status": _status(ok),
     })
+    for t in targets:
+        t["suite"] = "core"
     return targets
+
+
+def evaluate_flexible_targets(rows: list[dict]) -> list[dict]:
+    """The flexible issue's targets (on the :data:`FLEX_TARGET_CASE` chain), reported, never asserted."""
+    theory, n = FLEX_TARGET_CASE
+    r = next((r for r in rows if r["model"] == "chain" and r["theory"] == theory and r["N"] == n), None)
+    what = f"{n}-link RP {theory} chain, {FLEX_MODES} modes per direction"
+    return [
+        {
+            "suite": "flexible",
+            "name": f"{what}: derive + emit + compile under {FLEX_BUILD_LIMIT:.0f} s",
+            "criterion": f"build_s < {FLEX_BUILD_LIMIT}",
+            "values": {} if r is None else {n: r["build_s"]},
+            "detail": None if r is None else f"{r['build_s']:.1f} s = derive {r['derive_s']:.1f} + emit "
+            f"{r['emit_s']:.1f} + compile {r['compile_s']:.1f}",
+            "status": _status(None if r is None else r["build_s"] < FLEX_BUILD_LIMIT),
+        },
+        {
+            "suite": "flexible",
+            "name": f"{what}: rhs under {FLEX_RHS_US_LIMIT:.0f} µs per call from Python",
+            "criterion": f"rhs_us < {FLEX_RHS_US_LIMIT}",
+            "values": {} if r is None else {n: r["rhs_us"]},
+            "detail": None if r is None else f"model.rhs {r['rhs_us']:.2f} µs (extension alone {r['rhs_ext_us']:.2f} µs)",
+            "status": _status(None if r is None else r["rhs_us"] < FLEX_RHS_US_LIMIT),
+        },
+    ]
 
 
 def _versions() -> dict:
@@ -203,37 +247,142 @@ def _versions() -> dict:
     return out
 
 
-def run(sizes, quick: bool) -> dict:
+def run_flexible(fx, model: str, theory: str, n, min_time: float, repeats: int) -> dict:
+    """All numbers of one flexible model (a built :class:`FlexibleFixture`), as one row of ``flexible.rows``."""
+    timing = time_statements(fx.namespace(), FlexibleChain.STATEMENTS, min_time, repeats)
+    us = {k: v["best"] * 1e6 for k, v in timing.items()}
+    return {
+        "model": model,
+        "theory": theory,
+        "N": n,
+        "links": len(fx.spec.links),
+        "nq": fx.nq,
+        "npr": len(fx.model.prescribed_names),
+        "derive_s": fx.derive_seconds,
+        "emit_s": fx.emit_seconds,
+        "compile_s": fx.compile_seconds,
+        "build_s": fx.build_seconds,
+        "model_s": fx.model_seconds,
+        "count_ops_s": fx.count_seconds,
+        "ops": fx.ops,
+        "rhs_us": us["rhs"],
+        "rhs_ext_us": us["rhs_ext"],
+        "t": fx.t,
+        "timing": timing,
+        **fx.checks,
+    }
+
+
+def flexible_plan(quick: bool, only=None) -> tuple[list[tuple[str, int]], bool]:
+    """``(cases, fig2)``: the ``(theory, N)`` chains to run and whether to run the Fig. 2 model.
+
+    Quick: Euler–Bernoulli only (N = 1 unless ``only`` says otherwise), no Fig. 2.
+    Full: both theories at every N of ``only`` (default 1 to 6), then Fig. 2.
+    """
+    if quick:
+        sizes = tuple(only) if only else tuple(n for _, n in bench_flexible.QUICK_CASES)
+        return [("euler-bernoulli", n) for n in sizes], False
+    sizes = tuple(only) if only else bench_flexible.SIZES
+    return [(theory, n) for theory in bench_flexible.THEORY_NAMES for n in sizes], True
+
+
+def _run_core(sizes, min_time, repeats) -> list[dict]:
+    rows = []
+    for n in sizes:
+        _say(f"core N = {n}: derive, emit, compile (fresh cache), lambdify ...")
+        row = run_size(n, min_time, repeats)
+        rows.append(row)
+        _say(f"core N = {n}: build {row['build_s']:.1f} s, rhs {row['rhs_us']:.2f} µs, aba {row['aba_us']:.2f} µs, "
+             f"lambdify {row['lambdify_rhs_us']:.0f} µs")
+    return rows
+
+
+def _run_flexible(cases, fig2: bool, min_time, repeats) -> list[dict]:
+    rows = []
+    jobs = [("chain", theory, n) for theory, n in cases] + ([("yuksel1997_fig2", "euler-bernoulli", None)] if fig2 else [])
+    for k, (model, theory, n) in enumerate(jobs, 1):
+        label = f"flexible {k}/{len(jobs)} " + (f"{theory} N = {n}" if model == "chain" else "Fig. 2")
+        started = time.perf_counter()
+
+        def say(msg, label=label, started=started):
+            _say(f"{label} [{time.perf_counter() - started:.0f} s]: {msg}")
+
+        if model == "chain":
+            fx = FlexibleFixture.chain(theory, n, progress=say)
+            bench = FlexibleChain()
+            bench.setup(theory, n)
+        else:
+            fx = FlexibleFixture.fig2(progress=say)
+            bench = YukselFig2()
+            bench.setup()
+        say("timing rhs ...")
+        row = run_flexible(bench.fx, model, theory, n, min_time, repeats)
+        rows.append(row)
+        say(f"nq {row['nq']}, build {row['build_s']:.1f} s (derive {row['derive_s']:.1f}, emit {row['emit_s']:.1f}, "
+            f"compile {row['compile_s']:.1f}), Model() {row['model_s']:.1f} s, ops rhs {row['ops']['rhs']['total']}, rhs {row['rhs_us']:.2f} µs")
+        FlexibleFixture._cache.clear()  # the row has every number; free the model
+        del fx, bench
+    return rows
+
+
+def run(sizes, quick: bool, suites=("core",), flexible_cases=(), fig2: bool = False) -> dict:
+    """Run the ``suites`` (``"core"``, ``"flexible"``): core chains of ``sizes`` links, the flexible
+    ``flexible_cases`` (``(theory, N)`` pairs, see :func:`flexible_plan`) and, if ``fig2``, the Fig. 2 model."""
     min_time, repeats = QUICK_TIMING if quick else FULL_TIMING
     start = time.perf_counter()
-    rows = []
+    suites = tuple(s for s in SUITES if s in suites)
+    sizes = tuple(sizes) if "core" in suites else ()
+    flexible_cases = list(flexible_cases) if "flexible" in suites else []
+    fig2 = bool(fig2) and "flexible" in suites
+    rows, flex_rows, seconds = [], [], {}
     try:
-        for n in sizes:
-            _say(f"N = {n}: derive, emit, compile (fresh cache), lambdify ...")
-            row = run_size(n, min_time, repeats)
-            rows.append(row)
-            _say(f"N = {n}: build {row['build_s']:.1f} s, rhs {row['rhs_us']:.2f} µs, aba {row['aba_us']:.2f} µs, "
-                 f"lambdify {row['lambdify_rhs_us']:.0f} µs")
+        if "core" in suites:
+            t0 = time.perf_counter()
+            rows = _run_core(sizes, min_time, repeats)
+            seconds["core"] = time.perf_counter() - t0
+        if "flexible" in suites:
+            t0 = time.perf_counter()
+            flex_rows = _run_flexible(flexible_cases, fig2, min_time, repeats)
+            seconds["flexible"] = time.perf_counter() - t0
     finally:
         cleanup()
     fits = {name: growth_fit([r["N"] for r in rows], [r["ops"][name]["total"] for r in rows])
-            for name in ("inverse_dynamics", "mass_matrix")}
+            for name in ("inverse_dynamics", "mass_matrix")} if "core" in suites else {}
+    benchmarks = (["RevoluteChain"] if "core" in suites else []) + (
+        ["FlexibleChain"] + (["YukselFig2"] if fig2 else []) if "flexible" in suites else [])
     meta = {
-        "benchmark": "RevoluteChain",
+        "benchmark": benchmarks[0] if len(benchmarks) == 1 else benchmarks,
+        "suites": list(suites),
         "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
         "quick": quick,
         "sizes": list(sizes),
         "seed": SEED,
         "front_length": FRONT_LENGTH,
         "timing": {"min_seconds_per_repeat": min_time, "repeats": repeats, "statistic": "best repeat",
-                   "statements": RevoluteChain.STATEMENTS},
+                   "statements": RevoluteChain.STATEMENTS, "flexible_statements": FlexibleChain.STATEMENTS},
         "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
                     "cpus": os.cpu_count()},
         "versions": _versions(),
         "openblas_env": {k: os.environ.get(k) for k in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE")},
+        "suite_seconds": seconds,
         "wall_seconds": time.perf_counter() - start,
     }
-    return {"meta": meta, "rows": rows, "fits": fits, "targets": evaluate_targets(rows, fits)}
+    results = {"meta": meta, "rows": rows, "fits": fits, "targets": []}
+    if "core" in suites:
+        results["targets"] += evaluate_targets(rows, fits)
+    if "flexible" in suites:
+        results["flexible"] = {
+            "cases": [[theory, n] for theory, n in flexible_cases],
+            "fig2": fig2,
+            "fig2_spec": FIG2_TOML,
+            "fig2_time": bench_flexible.FIG2_TIME,
+            "modes": FLEX_MODES,
+            "link": FLEX_LINK,
+            "offset": FLEX_OFFSET,
+            "rows": flex_rows,
+        }
+        results["targets"] += evaluate_flexible_targets(flex_rows)
+    return results
 
 
 COLUMNS = [
@@ -258,23 +407,49 @@ COLUMNS = [
 ]
 
 
+FLEX_COLUMNS = [
+    ("model", "model", "{}"),
+    ("theory", "theory", "{}"),
+    ("N", "N", "{}"),
+    ("nq", "nq", "{}"),
+    ("derive s", "derive_s", "{:.2f}"),
+    ("emit s", "emit_s", "{:.2f}"),
+    ("compile s", "compile_s", "{:.2f}"),
+    ("build s", "build_s", "{:.2f}"),
+    ("Model() s", "model_s", "{:.2f}"),
+    ("ops M", ("ops", "mass_matrix"), "{}"),
+    ("ops f", ("ops", "forcing"), "{}"),
+    ("ops ID", ("ops", "inverse_dynamics"), "{}"),
+    ("ops rhs", ("ops", "rhs"), "{}"),
+    ("rhs µs", "rhs_us", "{:.2f}"),
+    ("rhs ext µs", "rhs_ext_us", "{:.2f}"),
+    ("ID vs rhs (rel)", "inverse_dynamics_rel_error", "{:.0e}"),
+]
+_MODEL_LABELS = {"chain": "RP chain", "yuksel1997_fig2": "Fig. 2"}
+
+
 def _cell(row, key, fmt):
     if isinstance(key, tuple):
         return fmt.format(row[key[0]][key[1]]["total"])
-    return fmt.format(row[key])
+    value = row[key]
+    if key == "model":
+        return _MODEL_LABELS.get(value, value)
+    return "—" if value is None else fmt.format(value)
 
 
-def markdown(results: dict) -> str:
+def _table(columns, rows) -> list[str]:
+    lines = ["| " + " | ".join(c[0] for c in columns) + " |", "|" + "|".join("---:" for _ in columns) + "|"]
+    lines += ["| " + " | ".join(_cell(row, key, fmt) for _, key, fmt in columns) + " |" for row in rows]
+    return lines
+
+
+def _core_section(results: dict) -> list[str]:
     meta = results["meta"]
-    v = meta["versions"]
     lines = [
-        "# appell benchmark: spatial revolute chains",
+        "## Core: spatial revolute chains",
         "",
-        (f"{meta['date']}; {'quick run' if meta['quick'] else 'full run'}, N in {tuple(meta['sizes'])}, seed {meta['seed']}; "
-        f"{meta['machine']['platform']}, {meta['machine']['cpus']} cpus; Python {v['python']}, appell {v['appell']}, "
-        f"sympy {v['sympy']}, numpy {v['numpy']}, pin {v['pin']}, Cython {v['Cython']}."),
-        "",
-        ("Chain: N rigid links on revolute joints, collar frames rolled by ±π/2 in turn (spatial), "
+        (f"N in {tuple(meta['sizes'])}. "
+        "Chain: N rigid links on revolute joints, collar frames rolled by ±π/2 in turn (spatial), "
         f"front length {meta['front_length']} m, seeded random masses, centres of mass and valid inertias. "
         "Build times: derivation and emission from `generate_sources`, compile into a fresh empty cache. "
         "Ops are add + mul + div + call of the emitted C (rhs includes the Cholesky solve). "
@@ -284,11 +459,8 @@ def markdown(results: dict) -> str:
         "`lambdify` is `np.linalg.solve(M_lam(q, pr, p), f_lam(q, qd, pr, p, u))` from `eom.lambdify()`. "
         "`vs pin` is the largest relative difference of the rhs accelerations and `pin.aba`."),
         "",
-        "| " + " | ".join(c[0] for c in COLUMNS) + " |",
-        "|" + "|".join("---:" for _ in COLUMNS) + "|",
     ]
-    for row in results["rows"]:
-        lines.append("| " + " | ".join(_cell(row, key, fmt) for _, key, fmt in COLUMNS) + " |")
+    lines += _table(COLUMNS, results["rows"])
     lines.append("")
     for name, fit in results["fits"].items():
         if fit is None:
@@ -303,9 +475,62 @@ def markdown(results: dict) -> str:
             f"ops per added link between successive sizes: {', '.join(f'{v:.0f}' for v in fit['ops_per_added_link'])}."
         )
         lines.append("")
-    lines += ["## Targets", "", "| target | criterion | measured | status |", "|---|---|---|---|"]
+    return lines
+
+
+def _flexible_section(results: dict) -> list[str]:
+    meta, flex = results["meta"], results["flexible"]
+    link = flex["link"]
+    mat, sec = link["material"], link["section"]
+    cases = ", ".join(f"{theory} N = {n}" for theory, n in flex["cases"]) or "none"
+    lines = [
+        "## Flexible: spatial chains of flexible RP links, and Fig. 2",
+        "",
+        (f"Chains run: {cases}{'; and Fig. 2' if flex['fig2'] else ''}. "
+        "Chain: N links, every joint `RP` with the revolute and the prismatic coordinate free, collar frames at "
+        f"{flex['offset']} m in the previous deformed tip frame, rolled by ±π/2 in turn (spatial), gravity on. "
+        f"Each link an aluminium beam, length {link['length']} m, front length {link['front_length']} m at eta = 0, "
+        f"{flex['modes']} assumed modes per bending direction in the front, rigid tail, rotary inertia and stiffening on, "
+        f"density {mat['density']:g} kg/m³, E {mat['youngs_modulus']:g} Pa, G {mat['shear_modulus']:g} Pa, "
+        f"shear coefficient {mat['shear_coefficient']:g}, A {sec['area']:g} m², Iy {sec['Iy']:g} m⁴, Iz {sec['Iz']:g} m⁴, "
+        f"payload {link['payload']['mass']:g} kg. Fig. 2 is `{flex['fig2_spec']}` (all joint motions prescribed, "
+        f"flexible front and tail; nq counts its modal coordinates), evaluated at t = {flex['fig2_time']} s. "
+        "Build times (build = derive + emit + compile) and ops as in the core table; `Model() s` is the "
+        "construction of `appell.models.Model` from the compiled module, which computes the default parameters, "
+        "the shape integrals among them (timed with appell's shape caches emptied, as in a fresh process), and is "
+        "paid again on every load of the model. "
+        f"Per-call times as there (best of {meta['timing']['repeats']}), at a seeded random small state: joint angles "
+        "in [-π, π], slides in ±0.05 m, joint rates in ±0.1, modal coordinates and rates in ±1e-3. "
+        "`ID vs rhs` is the largest free-coordinate force of inverse dynamics fed the rhs accelerations, relative "
+        "to the largest forcing (zero in exact arithmetic). No external tool models flexible sliding links, so "
+        "there is no reference column."),
+        "",
+    ]
+    lines += _table(FLEX_COLUMNS, flex["rows"])
+    lines.append("")
+    return lines
+
+
+def markdown(results: dict) -> str:
+    meta = results["meta"]
+    v = meta["versions"]
+    run_seconds = ", ".join(f"{k} {t:.0f} s" for k, t in meta.get("suite_seconds", {}).items())
+    lines = [
+        "# appell benchmarks",
+        "",
+        (f"{meta['date']}; {'quick run' if meta['quick'] else 'full run'} of {', '.join(meta['suites'])} "
+        f"({run_seconds}), seed {meta['seed']}; "
+        f"{meta['machine']['platform']}, {meta['machine']['cpus']} cpus; Python {v['python']}, appell {v['appell']}, "
+        f"sympy {v['sympy']}, numpy {v['numpy']}, pin {v['pin']}, Cython {v['Cython']}."),
+        "",
+    ]
+    if "core" in meta["suites"]:
+        lines += _core_section(results)
+    if "flexible" in results:
+        lines += _flexible_section(results)
+    lines += ["## Targets", "", "| suite | target | criterion | measured | status |", "|---|---|---|---|---|"]
     for t in results["targets"]:
-        lines.append(f"| {t['name']} | {t['criterion']} | {t['detail'] or '—'} | **{t['status']}** |")
+        lines.append(f"| {t['suite']} | {t['name']} | {t['criterion']} | {t['detail'] or '—'} | **{t['status']}** |")
     lines.append("")
     return "\n".join(lines)
 
@@ -324,4 +549,5 @@ def main_sizes(quick: bool, only=None):
     return QUICK_SIZES if quick else SIZES
 
 
-__all__ = ["OPS_FUNCTIONS", "evaluate_targets", "growth_fit", "markdown", "run", "time_statements", "write"]
+__all__ = ["OPS_FUNCTIONS", "SUITES", "evaluate_flexible_targets", "evaluate_targets", "flexible_plan", "growth_fit",
+           "markdown", "run", "time_statements", "write"]
