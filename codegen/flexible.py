@@ -24,6 +24,8 @@ foreshortening and the tip rotations, composed exactly as ``Rz(theta_z) Ry(theta
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import sympy as sp
 
 from .fields import ONE, Field, ShapeIntegrals, basis, cross, cross_const, diff, dot, material_derivative, outer_sym
@@ -120,6 +122,19 @@ class Section:
                 + o.theory.strain_energy(self.reg, self.l, E, Iy, kGA, self.w))
 
 
+@dataclass
+class FieldMotion:
+    """One weighted field of a section: its position, rate and acceleration fields (named)."""
+
+    weight: sp.Expr  # mass per unit length (rho A) or section inertia (rho I) of a director
+    P: Field  # position relative to the collar, collar frame
+    V: Field  # material rate
+    A: Field  # material acceleration
+    A0: Field  # the same with the free coordinates' accelerations set to zero
+    partials: dict  # coordinate name -> partial velocity field d(V)/d(q_dot)
+    translates: bool  # points (True) or directors (False, no force, no a_C)
+
+
 class FlexibleLink(LinkModel):
     """A uniform beam: front section, optional tail section, payload at the deformed tip."""
 
@@ -146,7 +161,7 @@ class FlexibleLink(LinkModel):
     def _prepare(self):
         """Material derivatives of every field, and the tip frame, named once."""
         b = self.b
-        self.kin = []  # per section: list of (weight, P, V, A, A0, dP {name: field}, translates)
+        self.kin = []  # per section: (section, [FieldMotion])
         self.air = []  # per section: (transverse velocity, {name: its partial by the rate})
         zero = self.free_qdd_zero()
         for sec in self.sections:
@@ -166,7 +181,7 @@ class FlexibleLink(LinkModel):
                 # dP/d(eta) at fixed xi, because sliding also carries the material along xi
                 partial = {c.info.name: diff(V, c.qd) for c in self.internal}
                 hint = f"{self.name}_{sec.tag}{k}"
-                rows.append((
+                rows.append(FieldMotion(
                     weight,
                     self._name(P, hint + "P"),
                     self._name(V, hint + "V"),
@@ -240,38 +255,43 @@ class FlexibleLink(LinkModel):
         f_acc, n_acc, g = [], [], {c.info.name: [] for c in self.internal}
         for sec, rows in self.kin:
             ig = sec.reg.integrate
-            for weight, P, V, A, A0, dP, translates in rows:
-                acc = cross_const(alC, P) + cross_const(wC, cross_const(wC, P)) + cross_const(wC, V).scale(2)
-                acc = acc + (A0 if bias else A)
-                if translates:
+            for fm in rows:
+                P = fm.P
+                acc = cross_const(alC, P) + cross_const(wC, cross_const(wC, P)) + cross_const(wC, fm.V).scale(2)
+                acc = acc + (fm.A0 if bias else fm.A)
+                k = fm.weight * sec.l
+                if fm.translates:
                     acc = acc + Field.constant(aC)
-                k = weight * sec.l
-                if translates:
                     f_acc.append(tuple(k * e for e in ig(acc)))
                 n_acc.append(tuple(k * e for e in ig(cross(P, acc))))
-                for name, dF in dP.items():
+                for name, dF in fm.partials.items():
                     g[name].append(k * ig(dot(dF, acc))[0])
         f = add(*f_acc) if f_acc else ZERO3
         nn = add(*n_acc) if n_acc else ZERO3
         return Wrench(f, nn), {name: sp.Add(*terms) for name, terms in g.items()}
 
     def own_inertia(self):
+        if not hasattr(self, "_inertia"):
+            self._inertia = self._own_inertia()
+        return self._inertia
+
+    def _own_inertia(self):
         m, h, I6 = [], [], []
         coupling = {c.info.name: Wrench.zero() for c in self.internal}
         block = {}
         names = [c.info.name for c in self.internal]
         for sec, rows in self.kin:
             ig = sec.reg.integrate
-            for weight, P, V, A, A0, dP, translates in rows:
-                k = weight * sec.l
-                if translates:
+            for fm in rows:
+                P, dP, k = fm.P, fm.partials, fm.weight * sec.l
+                if fm.translates:
                     m.append(k)
                     h.append(tuple(k * e for e in ig(P)))
                 sq = ig(dot(P, P))[0]
                 pp = ig(outer_sym(P))
                 I6.append(tuple(k * e for e in (sq - pp[0], sq - pp[1], sq - pp[2], -pp[3], -pp[4], -pp[5])))
                 for name, dF in dP.items():
-                    f = tuple(k * e for e in ig(dF)) if translates else ZERO3
+                    f = tuple(k * e for e in ig(dF)) if fm.translates else ZERO3
                     nmom = tuple(k * e for e in ig(cross(P, dF)))
                     coupling[name] = coupling[name] + Wrench(f, nmom)
                 for i, a in enumerate(names):
@@ -284,11 +304,11 @@ class FlexibleLink(LinkModel):
     def kinetic_energy(self, vC, wC):
         T = []
         for sec, rows in self.kin:
-            for weight, P, V, A, A0, dP, translates in rows:
-                vel = cross_const(wC, P) + V
-                if translates:
+            for fm in rows:
+                vel = cross_const(wC, fm.P) + fm.V
+                if fm.translates:
                     vel = vel + Field.constant(vC)
-                T.append(weight * sec.l * sec.reg.integrate(dot(vel, vel))[0] / 2)
+                T.append(fm.weight * sec.l * sec.reg.integrate(dot(vel, vel))[0] / 2)
         return sp.Add(*T)
 
     def elastic_potential(self):

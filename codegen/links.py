@@ -138,6 +138,11 @@ class RigidLink(LinkModel):
         return W.to_parent(_IDENTITY, self.rho), g
 
     def own_inertia(self):
+        if not hasattr(self, "_inertia"):
+            self._inertia = self._own_inertia()
+        return self._inertia
+
+    def _own_inertia(self):
         if self.gibbs.is_empty:
             return SpatialInertia.zero(), {}, {}
         I = self.gibbs.inertia
