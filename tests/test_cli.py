@@ -55,3 +55,17 @@ def test_bad_spec_gives_one_clear_error_and_no_traceback(tmp_path):
 def test_missing_spec_file_is_a_clear_error(tmp_path):
     r = run("build", tmp_path / "nope.toml")
     assert r.returncode == 2 and "Traceback" not in r.stderr and "nope.toml" in r.stderr
+
+
+def test_modes_lists_the_linearised_frequencies_of_the_flexible_example():
+    import appell
+
+    spec_path = ROOT / "examples" / "yuksel1997_fig2.toml"
+    r = run("modes", spec_path, "--count", "4")
+    assert r.returncode == 0, r.stderr
+    rows = [line.split() for line in r.stdout.splitlines() if line.strip()[:1].isdigit()]
+    assert len(rows) == 4
+    model = appell.build(appell.Spec.from_toml(spec_path))
+    expected = model.modes(0.0, model.x0).frequency[:4]
+    assert [float(row[1]) for row in rows] == pytest.approx(expected, rel=1e-5)
+    assert expected[0] > 0.0
