@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from .vectors import ONE, ZERO, add, column, scale
+from .vectors import ZERO, add, column, scale
 
 
 @dataclass
@@ -76,4 +76,4 @@ def build_chain(spec, layout, symbols, b):
     return frames
 
 
-__all__ = ["JointCoordinate", "LinkFrame", "build_chain", "ONE"]
+__all__ = ["JointCoordinate", "LinkFrame", "build_chain"]
