@@ -55,10 +55,3 @@ class Builder:
 
     def mat(self, m, hint: str):
         return tuple(tuple(self.let(m[i][j], f"{hint}{i + 1}{j + 1}") for j in range(3)) for i in range(3))
-
-    def expand(self, expr):
-        """``expr`` with every definition substituted (for checks on small models)."""
-        subs = {}
-        for sym, value in self.defs.items():
-            subs[sym] = value.xreplace(subs)
-        return sp.sympify(expr).xreplace(subs)

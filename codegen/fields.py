@@ -19,6 +19,8 @@ from collections import defaultdict
 
 import sympy as sp
 
+from .vectors import cross as _vcross
+
 ONE = (0, ())  # the basis function 1
 
 
@@ -109,14 +111,14 @@ class Field:
 
 def cross_const(v, F: Field) -> Field:
     """``v x F`` for a constant vector ``v``."""
-    return F.map(lambda c: _cross(v, c))
+    return F.map(lambda c: _vcross(v, c))
 
 
 def cross(F: Field, G: Field) -> Field:
     out = Field()
     for b1, c1 in F.terms.items():
         for b2, c2 in G.terms.items():
-            out._add(mul_basis(b1, b2), _cross(c1, c2))
+            out._add(mul_basis(b1, b2), _vcross(c1, c2))
     return out
 
 
@@ -198,7 +200,3 @@ class ShapeIntegrals:
             for i, x in enumerate(c):
                 acc[i].append(s * x)
         return tuple(sp.Add(*acc[i]) for i in range(F.dim))
-
-
-def _cross(a, b):
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])

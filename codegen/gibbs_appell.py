@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import time
 
-import sympy as sp
 
 from appell.layout import Layout
 
@@ -38,9 +37,8 @@ from .eom import EquationsOfMotion
 from .links import link_model
 from .spatial import SpatialInertia, Wrench
 from .symbols import Symbols
-from .vectors import E_Z, ZERO, ZERO3, add, cross, dot, matTvec, matmul, matvec, scale
+from .vectors import E_Z, IDENTITY, ZERO, ZERO3, add, cross, dot, matTvec, matmul, matvec, scale
 
-IDENTITY = tuple(tuple(sp.Integer(int(i == j)) for j in range(3)) for i in range(3))
 SCREW_Q = (ZERO3, E_Z)  # the revolute coordinate's screw at the collar
 
 

@@ -28,7 +28,7 @@ from appell.layout import INERTIA_KEYS
 
 from .bodies import LinkGibbs, RigidBody
 from .spatial import SpatialInertia, Wrench
-from .vectors import E_X, ZERO, ZERO3, add, cross, scale
+from .vectors import E_X, IDENTITY, ZERO, ZERO3, add, cross, scale
 
 
 class LinkModel:
@@ -135,7 +135,7 @@ class RigidLink(LinkModel):
         aO = self.b.vec(aO, f"{self.name}_aO{'0' if bias else ''}")
         W = self.gibbs.wrench(aO, alC, wC)
         g = {self.eta.info.name: W.f[0]} if self.eta else {}
-        return W.to_parent(_IDENTITY, self.rho), g
+        return W.to_parent(IDENTITY, self.rho), g
 
     def own_inertia(self):
         if not hasattr(self, "_inertia"):
@@ -148,18 +148,15 @@ class RigidLink(LinkModel):
         I = self.gibbs.inertia
         coupling, block = {}, {}
         if self.eta:
-            coupling[self.eta.info.name] = I.apply(E_X, ZERO3).to_parent(_IDENTITY, self.rho)
+            coupling[self.eta.info.name] = I.apply(E_X, ZERO3).to_parent(IDENTITY, self.rho)
             block[(self.eta.info.name, self.eta.info.name)] = I.m
-        return I.to_parent(_IDENTITY, self.rho), coupling, block
+        return I.to_parent(IDENTITY, self.rho), coupling, block
 
     def kinetic_energy(self, vC, wC):
         if self.gibbs.is_empty:
             return ZERO
         vO = add(vC, cross(wC, self.rho), scale(self.frame.etad, E_X))
         return self.gibbs.inertia.kinetic_energy(vO, wC)
-
-
-_IDENTITY = ((sp.Integer(1), ZERO, ZERO), (ZERO, sp.Integer(1), ZERO), (ZERO, ZERO, sp.Integer(1)))
 
 
 def _payload(link, layout, symbols, index):

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from .vectors import ZERO, ZERO3, add, cross, dot, matvec, scale, sym_matrix
+from .vectors import ZERO, ZERO3, add, cross, dot, matmul, matvec, scale, sym_matrix
 
 
 @dataclass(frozen=True)
@@ -71,7 +71,7 @@ class SpatialInertia:
         return Wrench(f, n)
 
     def kinetic_energy(self, v, w):
-        return (self.m * dot(v, v) + w_dot_I_w(self.matrix(), w)) / 2 + dot(v, cross(w, self.h))
+        return (self.m * dot(v, v) + dot(w, matvec(self.matrix(), w))) / 2 + dot(v, cross(w, self.h))
 
     def to_parent(self, R, r):
         """Parallel-axis transport: ``I' = R I R^T - (r h'^T + h' r^T) + 2 (h'.r) 1 - m (r r^T - |r|^2 1)``,
@@ -80,7 +80,7 @@ class SpatialInertia:
         """
         m = self.m
         h = matvec(R, self.h)
-        RI = tuple(tuple(row) for row in _mat_mul_sym(R, self.matrix()))
+        RI = matmul(R, self.matrix())
         rot = tuple(tuple(dot(RI[i], R[j]) for j in range(3)) for i in range(3))  # R I R^T
         idx = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
         out = []
@@ -100,11 +100,3 @@ class SpatialInertia:
             b.vec(self.h, f"{hint}h"),
             tuple(b.let(c, f"{hint}I{k}") for c, k in zip(self.I, keys)),
         )
-
-
-def w_dot_I_w(I, w):
-    return dot(w, matvec(I, w))
-
-
-def _mat_mul_sym(R, S):
-    return [[sp.Add(*(R[i][k] * S[k][j] for k in range(3))) for j in range(3)] for i in range(3)]

@@ -16,6 +16,7 @@ E_X = (ONE, ZERO, ZERO)
 E_Y = (ZERO, ONE, ZERO)
 E_Z = (ZERO, ZERO, ONE)
 ZERO3 = (ZERO, ZERO, ZERO)
+IDENTITY = (E_X, E_Y, E_Z)  # rows of the 3x3 identity
 
 
 def add(*vs):
