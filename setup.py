@@ -1,6 +1,7 @@
 """Extension declarations only; all metadata is in pyproject.toml.
 
-Every directory ``generated/<module>/`` that holds ``<module>.pyx`` and C
+``appell._drive`` (src/appell/_drive.pyx) closes control loops in C. Every
+directory ``generated/<module>/`` that holds ``<module>.pyx`` and C
 files becomes the extension ``appell._presets.<module>``: the preset models
 ship compiled, so they run without a compiler on the user's machine.
 """
@@ -37,10 +38,13 @@ def preset_extensions():
     return exts
 
 
+def drive_extension():
+    """``appell._drive``: profiles, inputs and controllers in C around any model's rhs."""
+    return Extension("appell._drive", sources=["src/appell/_drive.pyx"], extra_compile_args=["-O2"])
+
+
 def ext_modules():
-    exts = preset_extensions()
-    if not exts:
-        return []
+    exts = preset_extensions() + [drive_extension()]
     import numpy
     from Cython.Build import cythonize
 

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from appell.layout import MOTOR_KINDS
+
 from .vectors import ZERO, add, column, scale
 
 
@@ -48,7 +50,8 @@ def build_chain(spec, layout, symbols, b):
     frames = []
     by_link = {}
     for c in layout.coordinates:
-        by_link.setdefault(c.link, []).append(c)
+        if c.kind not in MOTOR_KINDS:  # motors are not part of the mechanism (see .joints)
+            by_link.setdefault(c.link, []).append(c)
     for i, link in enumerate(spec.links):
         n = link.name
         sym = {"q": (ZERO, ZERO, ZERO), "eta": (ZERO, ZERO, ZERO)}

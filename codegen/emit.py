@@ -124,6 +124,9 @@ def functions(eom, prefix: str, count_parts: bool = False) -> list[Function]:
                  [("energy[0]", eom.kinetic_energy), ("energy[1]", eom.potential_energy)], "kinetic, potential energy"),
         Function(f"{prefix}_points", f"{common}, double *points",
                  [(f"points[{k}]", e) for k, e in enumerate(eom.points)], "base-frame positions, 3 per point, then local tip deflections"),
+        Function(f"{prefix}_joint_forces", f"{common}, double *forces",
+                 [(f"forces[{k}]", e) for k, (_, e) in enumerate(eom.joint_forces)],
+                 "transmission and friction forces of the joint models"),
     ]
 
 
@@ -182,6 +185,7 @@ def emit(eom, module_name: str, count_parts: bool = False) -> tuple[dict, dict]:
         npoints=len(lay.point_names),
         ndeflections=len(lay.deflection_names),
         neffort=len(lay.effort_names),
+        njoint=len(lay.joint_force_names),
         op_lines=op_lines,
         layout_comment=_layout_comment(lay, eom.param_names),
     )
@@ -198,6 +202,7 @@ def emit(eom, module_name: str, count_parts: bool = False) -> tuple[dict, dict]:
         prescribed_names=_py_tuple(lay.prescribed_names),
         point_names=_py_tuple(lay.point_names),
         deflection_names=_py_tuple(lay.deflection_names),
+        joint_force_names=_py_tuple(lay.joint_force_names),
         ops_repr=repr(header_ops),
     )
     files = {f"{module_name}.c": source, f"{module_name}.h": header, f"{module_name}.pyx": pyx}
@@ -210,6 +215,7 @@ def _layout_comment(lay, param_names) -> str:
     rows.append(" * u   = generalised forces on q; tau = " + (", ".join(lay.effort_names) or "(none)"))
     rows.append(" * points = " + (", ".join(lay.point_names)) + " (3 each), then the local deflections "
                 + (", ".join(lay.deflection_names) or "(none)"))
+    rows.append(" * joint forces = " + (", ".join(lay.joint_force_names) or "(none)"))
     rows.append(" * p:")
     rows += [f" *   p[{k}] {n}" for k, n in enumerate(param_names)]
     return "\n".join(rows)

@@ -18,7 +18,8 @@ class EquationsOfMotion:
     ``inverse_dynamics`` holds the generalised forces that realise given
     accelerations, for the free coordinates and then the prescribed ones;
     ``forcing`` includes the applied forces ``u``; ``points`` holds the base-frame
-    positions of :attr:`Layout.point_names`, three entries each.
+    positions of :attr:`Layout.point_names`, three entries each; ``joint_forces``
+    the transmission and friction forces of :attr:`Layout.joint_force_names`.
     """
 
     formulation: str
@@ -31,6 +32,7 @@ class EquationsOfMotion:
     kinetic_energy: sp.Expr
     potential_energy: sp.Expr
     points: list  # 3 * npoints
+    joint_forces: list = field(default_factory=list)  # (name, expr): Layout.joint_force_names
     seconds: float = 0.0
     notes: dict = field(default_factory=dict)
 
@@ -52,7 +54,7 @@ class EquationsOfMotion:
         Returns a dict of functions with the argument order of the C interface:
         ``mass_matrix(q, pr, p)``, ``forcing(q, qd, pr, p, u)``,
         ``inverse_dynamics(q, qd, qdd, pr, p)``, ``energy(q, qd, pr, p)``,
-        ``points(q, pr, p)``. The intermediates go in as sympy's ``cse`` hook, so
+        ``points(q, pr, p)``, ``joint_forces(q, qd, pr, p)``. The intermediates go in as sympy's ``cse`` hook, so
         nothing is expanded.
         """
         s = self.symbols
@@ -67,6 +69,7 @@ class EquationsOfMotion:
             "inverse_dynamics": make([s.q, s.qd, s.qdd, s.pr, s.params], self.inverse_dynamics),
             "energy": make([s.q, s.qd, s.pr, s.params], [self.kinetic_energy, self.potential_energy]),
             "points": make([s.q, s.pr, s.params], self.points),
+            "joint_forces": make([s.q, s.qd, s.pr, s.params], [e for _, e in self.joint_forces]),
         }
 
     def needed_defs(self, outputs):

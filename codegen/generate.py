@@ -4,20 +4,27 @@ from __future__ import annotations
 
 import time
 
-from . import gibbs_appell
-from .emit import emit
+import importlib
 
-_FORMULATIONS = {"gibbs-appell": gibbs_appell.derive}
+from .emit import emit
+from .joints import add_joint_models
+
+# formulation name -> module of appell.codegen with derive(spec) -> EquationsOfMotion
+_FORMULATIONS = {
+    "gibbs-appell": "gibbs_appell",
+    "newton-euler": "newton_euler",
+    "gibbs-appell-4x4": "gibbs_appell_4x4",
+}
 
 
 def derive(spec, formulation: str = "gibbs-appell"):
-    try:
-        fn = _FORMULATIONS[formulation]
-    except KeyError:
+    """The mechanism's equations by ``formulation``, then the joint models (the same for all)."""
+    if formulation not in _FORMULATIONS:
         from appell.errors import AppellError
 
-        raise AppellError(f"formulation {formulation!r} is not available; choose one of {sorted(_FORMULATIONS)}") from None
-    return fn(spec.validate())
+        raise AppellError(f"formulation {formulation!r} is not available; choose one of {sorted(_FORMULATIONS)}")
+    module = importlib.import_module(f".{_FORMULATIONS[formulation]}", __package__)
+    return add_joint_models(module.derive(spec.validate()), spec)
 
 
 def generate(spec, formulation, module_name, model_id, progress=None, count_parts=False):

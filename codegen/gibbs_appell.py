@@ -138,8 +138,8 @@ class GibbsAppell:
             IC[i] = Ic.named(b, f"{f.name}_ICc") if not Ic.is_zero else Ic
             child_IC = IC[i]
         free = [(f.index, c) for f in self.frames for c in f.coordinates if c.info.is_free]
-        index = {c.info.name: k for k, (_, c) in enumerate(free)}
-        n = len(free)
+        index = {n: k for k, n in enumerate(self.layout.q_names)}  # motor rows stay zero (joint layer)
+        n = len(index)
         M = [[ZERO] * n for _ in range(n)]
         first = free[0][0] if free else 0
 
@@ -217,8 +217,8 @@ class GibbsAppell:
         for m in self.links:
             Q.update(m.generalized_forces())
         M = self.mass_matrix()
-        forcing = [u - bias[n] + Q.get(n, ZERO) for u, n in zip(s.u, layout.q_names)]
-        inverse = [tau[n] - Q.get(n, ZERO) for n in layout.effort_names]
+        forcing = [u - bias.get(n, ZERO) + Q.get(n, ZERO) for u, n in zip(s.u, layout.q_names)]
+        inverse = [tau.get(n, ZERO) - Q.get(n, ZERO) for n in layout.effort_names]
         pos = self.positions()
         T, V = self.energies(vel, pos)
         points = []

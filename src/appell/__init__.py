@@ -15,10 +15,13 @@ from .models import Model, build  # noqa: E402
 from .profiles import Constant, Cycloidal, FromCallable, Quintic, Sine, Table  # noqa: E402
 from .results import Result  # noqa: E402
 from .simulate import simulate  # noqa: E402
-from .spec import Body, Coordinate, Link, Material, Offset, Payload, Section, Spec  # noqa: E402
+from .spec import (  # noqa: E402
+    Backlash, Body, Controller, Coordinate, Friction, Link, Material, Offset, Payload, Section, Spec, Transmission,
+)
 
 __all__ = [
     "AppellError", "BuildError", "SpecError", "Model", "build", "simulate", "Result",
     "Spec", "Link", "Coordinate", "Offset", "Body", "Material", "Section", "Payload",
+    "Transmission", "Backlash", "Friction", "Controller",
     "Constant", "Cycloidal", "Quintic", "Sine", "Table", "FromCallable",
 ]

@@ -26,6 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 
 INERTIA_KEYS = ("Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz")
+MOTOR_KINDS = ("q_motor", "eta_motor")  # coordinates of flexible transmissions, not of the mechanism
+PART_KIND = {"revolute": "q", "prismatic": "eta"}
 ROTATION_KEYS = tuple(f"R{i}{j}" for i in range(1, 4) for j in range(1, 4))
 
 
@@ -56,6 +58,9 @@ class Layout:
         for i, link in enumerate(spec.links):
             self.coordinates += joint[i]
             self.coordinates += [CoordinateInfo(f"{link.name}.{kind}", i, kind, "free") for kind in modal_kinds(link)]
+            self.coordinates += [CoordinateInfo(f"{link.name}.{kind}_motor", i, f"{kind}_motor", "free")
+                                 for part, kind in PART_KIND.items()
+                                 if link.transmission.get(part) is not None and link.transmission[part].flexible]
         self.free = [c for c in self.coordinates if c.is_free]
         self.prescribed = [c for c in self.coordinates if not c.is_free]
         self.q_names = [c.name for c in self.free]
@@ -70,6 +75,12 @@ class Layout:
         self.param_names = _param_names(spec, self.massive, self.payloads)
         self.param_index = {n: k for k, n in enumerate(self.param_names)}
         self.point_names = [f"{n}.{w}" for n in self.links for w in ("collar", "tip")]
+        self.joint_force_names = [
+            name
+            for link in spec.links
+            for part, kind in PART_KIND.items()
+            for name in _joint_force_names(link, part, f"{link.name}.{kind}")
+        ]
         self.deflection_names = [
             f"{link.name}.{section}{w}"
             for link in spec.links
@@ -99,6 +110,7 @@ class Layout:
                     "payload": payload,
                     "coordinates": {c.kind: c.mode for c in self.coordinates if c.link == i},
                     **_flexible_topology(link),
+                    **_joint_model_topology(link),
                 }
                 for i, (link, name, joint, beam, massive, payload) in enumerate(
                     zip(self.spec.links, self.links, self.joints, self.beams, self.massive, self.payloads)
@@ -130,6 +142,62 @@ def _flexible_topology(link) -> dict:
     }
 
 
+def _joint_force_names(link, part, joint):
+    tr, fr = link.transmission.get(part), link.friction.get(part)
+    flexible = tr is not None and tr.flexible
+    if flexible:
+        yield f"{joint}.transmission"
+    if fr is not None:
+        yield f"{joint}_motor.friction" if fr.side == "motor" else f"{joint}.friction"
+
+
+def _joint_model_topology(link) -> dict:
+    out = {}
+    tr = {PART_KIND[part]: {"flexible": t.flexible, "backlash": t.backlash is not None}
+          for part, t in link.transmission.items()}
+    fr = {PART_KIND[part]: {"side": f.side, "exact": f.exact} for part, f in link.friction.items()}
+    if tr:
+        out["transmission"] = tr
+    if fr:
+        out["friction"] = fr
+    return out
+
+
+def joint_model_params(link) -> list[str]:
+    """Parameters of the transmissions and friction of one link, ``<link>.<q|eta>_<key>``."""
+    names = []
+    for part, t in link.transmission.items():
+        pre = f"{link.name}.{PART_KIND[part]}_"
+        names += [pre + "rotor_inertia", pre + "gear_ratio"]
+        if t.flexible:
+            names += [pre + "stiffness", pre + "damping"]
+        if t.backlash is not None:
+            names += [pre + "backlash_half_width", pre + "backlash_stiffness"]
+    for part, f in link.friction.items():
+        pre = f"{link.name}.{PART_KIND[part]}_"
+        names += [pre + k for k in ("coulomb", "static", "stribeck_velocity", "exponent", "viscous")]
+        if not f.exact:
+            names.append(pre + "regularization")
+    return names
+
+
+def _joint_model_values(link) -> dict:
+    values = {}
+    for part, t in link.transmission.items():
+        pre = f"{link.name}.{PART_KIND[part]}_"
+        values.update({pre + "rotor_inertia": t.rotor_inertia, pre + "gear_ratio": t.gear_ratio,
+                       pre + "stiffness": t.stiffness, pre + "damping": t.damping})
+        if t.backlash is not None:
+            values.update({pre + "backlash_half_width": t.backlash.half_width,
+                           pre + "backlash_stiffness": t.backlash.stiffness})
+    for part, f in link.friction.items():
+        pre = f"{link.name}.{PART_KIND[part]}_"
+        values.update({pre + "coulomb": f.coulomb, pre + "static": f.coulomb if f.static is None else f.static,
+                       pre + "stribeck_velocity": f.stribeck_velocity, pre + "exponent": f.exponent,
+                       pre + "viscous": f.viscous, pre + "regularization": f.regularization})
+    return values
+
+
 FLEXIBLE_KEYS = ("length", "density", "area", "Iy", "Iz", "youngs_modulus", "kelvin_voigt", "air")
 
 
@@ -157,6 +225,7 @@ def _param_names(spec, massive, payloads) -> list[str]:
         if has_payload:
             names.append(f"{n}.payload_mass")
             names += [f"{n}.payload_{k}" for k in INERTIA_KEYS]
+        names += joint_model_params(link)
     return names
 
 
@@ -187,4 +256,5 @@ def default_params(spec, layout: Layout | None = None) -> dict[str, float]:
         if link.payload is not None:
             values[f"{n}.payload_mass"] = float(link.payload.mass)
             values.update({f"{n}.payload_{k}": float(v) for k, v in zip(INERTIA_KEYS, link.payload.inertia)})
+        values.update(_joint_model_values(link))
     return {name: float(values[name]) for name in layout.param_names}

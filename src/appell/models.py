@@ -22,12 +22,12 @@ import numpy as np
 from . import __version__
 from .extensions import cache_dir, compile_module, load_built, load_preset
 from .errors import AppellError, SpecError
-from .layout import Layout, default_params
+from .layout import PART_KIND, Layout, default_params
 from .profiles import Constant, as_profile
 from .shapes import is_shape_param, shape_param_value
 from .spec import Coordinate
 
-FORMULATIONS = {"gibbs-appell": "ga"}
+FORMULATIONS = {"gibbs-appell": "ga", "newton-euler": "ne", "gibbs-appell-4x4": "ga4"}
 
 
 def codegen_fingerprint() -> str:
@@ -152,6 +152,7 @@ class Model:
         self.param_names = list(names)
         self.point_names = list(layout.point_names)
         self.deflection_names = list(layout.deflection_names)
+        self.joint_force_names = list(layout.joint_force_names)
         self.default_params = default_params(spec, layout)
         self.default_params.update((n, shape_param_value(spec, n)) for n in names[len(physical):])
         self.ops = dict(compiled.OPS)
@@ -159,6 +160,16 @@ class Model:
         self._p = np.array([self.default_params[n] for n in self.param_names], dtype=float)
         self._param_index = {n: k for k, n in enumerate(self.param_names)}
         coords = {f"{spec.links[i].name}.{kind}": c for i, kind, c in spec.coordinates()}
+        for link in spec.links:  # a flexible transmission's motor takes its joint's input
+            for part, kind in PART_KIND.items():
+                tr, joint = link.transmission.get(part), coords.get(f"{link.name}.{kind}")
+                if tr is not None and tr.flexible:
+                    start = joint.initial if tr.motor_initial is None else tr.motor_initial
+                    rate = joint.initial_rate if tr.motor_initial_rate is None else tr.motor_initial_rate
+                    coords[f"{link.name}.{kind}_motor"] = Coordinate("free", initial=start, initial_rate=rate,
+                                                                     input=joint.input)
+                    coords[f"{link.name}.{kind}"] = Coordinate(joint.mode, initial=joint.initial,
+                                                               initial_rate=joint.initial_rate)
         modal = Coordinate("free")  # modal coordinates start undeformed and at rest, with no input
         coords.update((c.name, modal) for c in layout.coordinates if c.name not in coords)
         self._prescribed = [
@@ -171,6 +182,7 @@ class Model:
         self._pr_const = np.zeros(3 * len(self._prescribed))
         self._u0 = np.zeros(len(self.q_names))
         self._fast = not self._prescribed and not self._has_inputs
+        self._open_loop = None  # the C drive of the spec's prescribed motions and inputs, made on first use
 
     def __repr__(self):
         return f"<appell.Model {self.name!r} {self.formulation}: {len(self.q_names)} free, {len(self.prescribed_names)} prescribed>"
@@ -223,12 +235,36 @@ class Model:
     # -- dynamics -------------------------------------------------------------
     def rhs(self, t, x, p=None, u=None) -> np.ndarray:
         """``x_dot = [q_dot, M^-1 f]``."""
-        if self._fast and p is None and u is None:
-            try:
-                return self._c.rhs(t, x, self._pr_const, self._p, self._u0)
-            except (TypeError, ValueError):
-                pass
+        if p is None and u is None:
+            if self._fast:
+                try:
+                    return self._c.rhs(t, x, self._pr_const, self._p, self._u0)
+                except (TypeError, ValueError):
+                    pass
+            else:
+                return self.drive(controllers=[])(t, x)
         return self._c.rhs(t, self._vec(x), self.prescribed(t), self.params(p), self.inputs(t, u))
+
+    def drive(self, p=None, inputs=None, controllers=None):
+        """The C drive (:class:`appell._drive.Drive`): ``drive(t, [x, z]) -> [x_dot, z_dot]`` with the
+        prescribed motions, inputs and controllers evaluated in C (``z``: the PID integrals).
+
+        ``controllers=None`` takes the spec's ``[[controller]]`` tables, ``[]`` none.
+        """
+        from .drive import make_drive
+
+        if p is None and inputs is None and controllers == [] and self._open_loop is not None:
+            return self._open_loop
+        d = make_drive(self, p, inputs, controllers)
+        if p is None and inputs is None and controllers == []:
+            self._open_loop = d
+        return d
+
+    def joint_forces(self, t, x, p=None) -> dict:
+        """Transmission (``"<joint>.transmission"``) and friction (``"<coordinate>.friction"``) forces,
+        N m or N: the torque the transmission passes to the link, the friction against the velocity."""
+        vals = self._c.joint_forces(t, self._vec(x), self.prescribed(t), self.params(p))
+        return dict(zip(self.joint_force_names, vals.tolist()))
 
     def mass_matrix(self, t, x, p=None) -> np.ndarray:
         return self._c.mass_matrix(t, self._vec(x), self.prescribed(t), self.params(p))
@@ -279,7 +315,10 @@ class Model:
         for name, value in inputs.items():
             if name not in self.q_names:
                 raise KeyError(f"inputs: {name!r} is not a free coordinate; free coordinates are {self.q_names}")
+            if name + "_motor" in self.q_names:  # a joint's input acts on its motor
+                name += "_motor"
             clone._inputs[self.q_names.index(name)] = None if value is None else as_profile(value, f"inputs[{name!r}]")
         clone._has_inputs = any(f is not None for f in clone._inputs)
         clone._fast = not clone._prescribed and not clone._has_inputs
+        clone._open_loop = None
         return clone

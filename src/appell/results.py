@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import AppellError
+
 
 class Result:
     """States at the output times, with the model that made them.
@@ -17,8 +19,10 @@ class Result:
     the trajectory.
     """
 
-    def __init__(self, model, t, x, p, stats=None):
+    def __init__(self, model, t, x, p, stats=None, drive=None, z=None):
         self.model = model
+        self.drive = drive  # the C drive that made it (None for a Python input callable)
+        self.z = np.zeros((len(t), 0)) if z is None else np.asarray(z, dtype=float)  # PID integrals
         self.t = np.asarray(t, dtype=float)
         self.x = np.ascontiguousarray(x, dtype=float)
         self.p = np.asarray(p, dtype=float)
@@ -77,21 +81,46 @@ class Result:
         out.update((n, flat[:, 3 * len(names) + k]) for k, n in enumerate(self.model.deflection_names))
         return out
 
+    def _state(self, k):
+        return np.concatenate([self.x[k], self.z[k]])
+
+    def inputs(self):
+        """Actuator efforts per sample over ``model.q_names``: input profiles plus controller output
+        (N m or N), as the drive applied them; zero where nothing acts."""
+        if "inputs" not in self._cache:
+            if self.drive is None:
+                raise AppellError("inputs: this result was driven by a Python callable; evaluate it yourself")
+            self._cache["inputs"] = np.array([self.drive.inputs(t, self._state(k))[1] for k, t in enumerate(self.t)])
+        return self._cache["inputs"]
+
+    def joint_forces(self):
+        """Dict ``model.joint_force_names`` -> per-sample transmission / friction force (N m or N)."""
+        m = self.model
+        flat = self._along("joint_forces", lambda t, x: m._c.joint_forces(t, x, m.prescribed(t), self.p))
+        return {n: flat[:, k] for k, n in enumerate(m.joint_force_names)}
+
     def efforts(self):
-        """Generalised forces over ``model.effort_names`` per sample: the applied inputs on the
-        free coordinates and the drive forces realising the prescribed ones."""
+        """Generalised forces over ``model.effort_names`` per sample that realise the motion: on a
+        free coordinate the applied input (plus control), on a prescribed one the drive force or
+        torque; with the joint models (rotor inertia, transmission, friction) included."""
         m = self.model
         nq = len(m.q_names)
-
-        def one(t, x):
-            qdd = m.rhs(t, x, self.p)[nq:]
-            return m.inverse_dynamics(t, x[:nq], x[nq:], qdd, self.p)
-
-        return self._along("efforts", one)
+        if "efforts" not in self._cache:
+            rows = []
+            for k, t in enumerate(self.t):
+                x = self.x[k]
+                if self.drive is None:
+                    qdd = m.rhs(t, x, self.p)[nq:]
+                else:
+                    qdd = self.drive(t, self._state(k))[nq : 2 * nq]
+                rows.append(m.inverse_dynamics(t, x[:nq], x[nq:], qdd, self.p))
+            self._cache["efforts"] = np.array(rows)
+        return self._cache["efforts"]
 
     def to_csv(self, path, points=True):
         """Write time, states, prescribed coordinates, energies, efforts (``<coordinate>.effort``:
-        applied input on a free coordinate, drive force or torque on a prescribed one) and,
+        applied input on a free coordinate, drive force or torque on a prescribed one), actuator
+        inputs (``<coordinate>.input``), joint forces (``<joint>.transmission``, ``.friction``) and,
         optionally, points (``<point>_x`` ...)."""
         path = Path(path)
         T, V = self.energy()
@@ -100,6 +129,9 @@ class Result:
         cols["kinetic_energy"], cols["potential_energy"] = T, V
         efforts = self.efforts()
         cols.update((f"{n}.effort", efforts[:, k]) for k, n in enumerate(self.model.effort_names))
+        if self.drive is not None:
+            cols.update((f"{n}.input", u) for n, u in zip(self.model.q_names, self.inputs().T))
+        cols.update(self.joint_forces())
         if points:
             for name, xyz in self.points().items():
                 if xyz.ndim == 1:  # a local deflection

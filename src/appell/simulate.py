@@ -13,15 +13,17 @@ from .results import Result
 SCIPY_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 
 
-def _rhs_function(model, p, inputs):
-    """``f(t, x)`` for the integrator, with parameters resolved once."""
-    pvec = model.params(p)
+def _rhs_function(model, p, inputs, controllers):
+    """``(f(t, s), drive)`` for the integrator, parameters resolved once; ``drive`` is None for a
+    Python input callable ``u(t, x)``, else the C drive (``s = [x, z]``, z the PID integrals)."""
     if callable(inputs) and not isinstance(inputs, dict):
-        return lambda t, x: model.rhs(t, x, pvec, inputs(t, x))
-    m = model.with_inputs(inputs) if inputs else model
-    if p is None:
-        return m.rhs
-    return lambda t, x: m.rhs(t, x, pvec)
+        if controllers:
+            raise AppellError("inputs: a callable u(t, x) replaces the controllers; pass controllers=[] "
+                              "or give the feedback in the callable")
+        pvec = model.params(p)
+        return (lambda t, x: model.rhs(t, x, pvec, inputs(t, x))), None
+    drive = model.drive(p, inputs or None, controllers)
+    return drive, drive
 
 
 def rk4(f, t_span, x0, dt, t_eval=None):
@@ -53,13 +55,16 @@ def rk4(f, t_span, x0, dt, t_eval=None):
     return np.asarray(t_eval, float), CubicHermiteSpline(ts, xs, ds, axis=0)(t_eval)
 
 
-def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, t_eval=None, dt=None,
-             rtol=1e-8, atol=1e-10, samples=None, progress=None, **options) -> Result:
+def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, controllers=None, t_eval=None,
+             dt=None, rtol=1e-8, atol=1e-10, samples=None, progress=None, **options) -> Result:
     """Integrate ``model`` over ``t_span = (t0, t1)`` (s) from ``x0`` (default: the spec's initial state).
 
     ``p`` overrides parameters (dict) or gives the full vector; ``inputs`` replaces
     the spec's inputs: a dict of coordinate name -> profile, number or ``f(t)``, or a
-    callable ``u(t, x)`` returning the generalised forces of every free coordinate.
+    callable ``u(t, x)`` returning the generalised forces of every free coordinate (then in
+    Python, without controllers). ``controllers`` replaces the spec's ``[[controller]]``
+    tables (a list of :class:`appell.Controller`, ``[]`` for open loop); prescribed
+    motions, input profiles and controllers are evaluated in C (:mod:`appell._drive`).
     ``method`` is any ``solve_ivp`` method or ``"RK4"`` (fixed step ``dt``, s).
     Output at ``t_eval``, or ``samples`` evenly spaced times (default 501, or every
     RK4 step when ``dt`` is given and neither is). Other ``options`` go to ``solve_ivp``.
@@ -72,10 +77,12 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, t_ev
         raise AppellError(f"x0: expected {len(model.x_names)} values over model.x_names, got shape {x0.shape}")
     if t_eval is None and (samples is not None or method != "RK4" or dt is None):
         t_eval = np.linspace(*t_span, samples or 501)
-    f = _rhs_function(model, p, inputs)
+    f, drive = _rhs_function(model, p, inputs, controllers)
+    nz = drive.nz if drive is not None else 0
+    x0 = np.concatenate([x0, np.zeros(nz)])
     start = time.perf_counter()
     if not model.q_names:  # everything prescribed: the motion is known, nothing to integrate
-        t, x = np.asarray(t_eval, float), np.zeros((len(t_eval), 0))
+        t, x = np.asarray(t_eval, float), np.zeros((len(t_eval), nz))
         stats = {"nfev": 0}
     elif method == "RK4":
         t, x = rk4(f, t_span, x0, dt or 1e-3, t_eval)
@@ -91,4 +98,4 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, t_ev
     stats["seconds"] = time.perf_counter() - start
     if progress:
         progress(f"integrated {t_span[1] - t_span[0]:g} s in {stats['seconds']:.2f} s ({stats['nfev']} rhs calls)")
-    return Result(model, t, x, model.params(p), stats)
+    return Result(model, t, x[:, : len(x0) - nz], model.params(p), stats, drive=drive, z=x[:, len(x0) - nz :])

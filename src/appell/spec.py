@@ -54,7 +54,11 @@ __all__ = [
     "Payload",
     "Damping",
     "Coordinate",
+    "Transmission",
+    "Backlash",
+    "Friction",
     "Link",
+    "Controller",
     "Spec",
     "JOINTS",
     "MODES",
@@ -154,6 +158,70 @@ class Damping:
 
 
 @dataclass
+class Backlash:
+    """Dead zone of ``half_width`` (rad or m) in a flexible transmission, with an optional
+    ``stiffness`` inside the gap (N m/rad or N/m; 0 passes no torque there)."""
+
+    half_width: float
+    stiffness: float = 0.0
+
+
+@dataclass
+class Transmission:
+    """The drive of one joint coordinate, in joint-side (reflected) units.
+
+    ``rotor_inertia`` J_r (kg m^2) turns ``gear_ratio`` n times faster than the joint
+    (rad/rad, or rad/m for a prismatic joint), so it adds ``n^2 J_r`` (kg m^2 or kg).
+    Without ``stiffness`` the transmission is rigid: the rotor moves with the joint and
+    no coordinate is added. With ``stiffness`` K (N m/rad or N/m) the motor gets its own
+    coordinate ``<link>.q_motor`` / ``<link>.eta_motor`` (the motor angle divided by n),
+    the transmission passes ``K f(delta) + damping * delta_dot`` with
+    ``delta = q_motor - q`` and ``f`` the ``backlash`` dead zone (identity without one),
+    and the joint's input acts on the motor. ``motor_initial`` and ``motor_initial_rate``
+    default to the joint's (an unloaded start).
+    """
+
+    rotor_inertia: float = 0.0
+    gear_ratio: float = 1.0
+    stiffness: float | None = None
+    damping: float = 0.0
+    backlash: Backlash | None = None
+    motor_initial: float | None = None
+    motor_initial_rate: float | None = None
+
+    @property
+    def flexible(self) -> bool:
+        return self.stiffness is not None
+
+
+@dataclass
+class Friction:
+    """Friction of one joint coordinate, in joint-side units (N or N m, against the velocity):
+
+    ``F(v) = [coulomb + (static - coulomb) exp(-|v / stribeck_velocity|^exponent)] sgn(v) + viscous v``
+
+    acting on the joint velocity (``side = "joint"``) or the motor coordinate's
+    (``side = "motor"``, needs a flexible transmission to differ). ``sgn`` is
+    ``tanh(v / regularization)``: a block pushed by less than ``static`` creeps at about
+    ``regularization * atanh(force / static)``; ``regularization = 0`` compiles the exact
+    sign (for implicit integrators that step over the discontinuity). ``static`` defaults
+    to ``coulomb``.
+    """
+
+    coulomb: float = 0.0
+    static: float | None = None
+    stribeck_velocity: float = 0.01
+    exponent: float = 2.0
+    viscous: float = 0.0
+    side: str = "joint"
+    regularization: float = 1e-3
+
+    @property
+    def exact(self) -> bool:
+        return self.regularization == 0.0
+
+
+@dataclass
 class Coordinate:
     """How a joint coordinate moves.
 
@@ -206,6 +274,8 @@ class Link:
     rotary_inertia: bool = False
     stiffening: bool = False
     damping: Damping = field(default_factory=Damping)
+    transmission: dict = field(default_factory=dict)  # "revolute" / "prismatic" -> Transmission
+    friction: dict = field(default_factory=dict)  # "revolute" / "prismatic" -> Friction
 
     def __post_init__(self) -> None:
         if self.has_revolute and self.revolute is None:
@@ -245,6 +315,31 @@ class Link:
 
 
 @dataclass
+class Controller:
+    """A feedback law on one free joint coordinate, evaluated in C during a simulation.
+
+    - ``"pd"`` / ``"pid"``: ``u = kp e + ki ∫e dt + kd e_dot`` with ``e = reference - y``,
+      ``y`` the joint coordinate (``measure = "joint"``) or its motor (``"motor"``);
+    - ``"computed-torque"``: ``u = ID_rigid(q, q_dot, r_ddot + kd e_dot + kp e)``, the
+      model's inverse dynamics in the rigid limit (modal coordinates at rest, motors
+      moving with their joints), all such controllers of a model evaluated together;
+      joint coordinates without one are given zero acceleration there.
+
+    ``u`` is added to the coordinate's input profile and acts where its input acts (on
+    the motor with a flexible transmission). ``reference`` is a profile (its rate and,
+    for computed torque, its acceleration are used).
+    """
+
+    coordinate: str
+    law: str = "pd"
+    reference: Profile | None = None
+    kp: float = 0.0
+    ki: float = 0.0
+    kd: float = 0.0
+    measure: str = "joint"
+
+
+@dataclass
 class Simulation:
     """Defaults of ``appell simulate`` (the ``[simulate]`` table): end time ``t_end`` (s),
     integrator ``method`` (a scipy ``solve_ivp`` method or ``"RK4"``), tolerances, the
@@ -268,6 +363,7 @@ class Spec:
     links: list[Link]
     gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
     simulate: Simulation = field(default_factory=Simulation)
+    controllers: list = field(default_factory=list)  # of Controller, the [[controller]] tables
 
     @classmethod
     def from_toml(cls, path: str | PathLike) -> Spec:
@@ -308,6 +404,7 @@ class Spec:
         checked = _read_spec(problems, _spec_to_dict(self, keep_profiles=True))
         problems.raise_if_any()
         self.name, self.gravity, self.simulate = checked.name, checked.gravity, checked.simulate
+        self.controllers = checked.controllers
         links = self.links if isinstance(self.links, list) else []
         if len(links) == len(checked.links) and all(isinstance(x, Link) for x in links):
             for mine, theirs in zip(links, checked.links):
@@ -435,6 +532,36 @@ _SECTION = {"area": _NONNEG, "Iy": _NONNEG, "Iz": _NONNEG}
 _PAYLOAD = {"mass": _NONNEG, "inertia": Inertia()}
 _DAMPING = {"kelvin_voigt": Number(0.0, lower=0.0), "air": Number(0.0, lower=0.0)}
 
+_BACKLASH = {"half_width": _NONNEG, "stiffness": Number(0.0, lower=0.0)}
+_TRANSMISSION = {
+    "rotor_inertia": Number(0.0, lower=0.0),
+    "gear_ratio": Number(1.0, lower=0.0, strict=True),
+    "stiffness": Number(None, lower=0.0, strict=True),
+    "damping": Number(0.0, lower=0.0),
+    "backlash": Sub(_BACKLASH, Backlash),
+    "motor_initial": Number(None),
+    "motor_initial_rate": Number(None),
+}
+_FRICTION = {
+    "coulomb": Number(0.0, lower=0.0),
+    "static": Number(None, lower=0.0),
+    "stribeck_velocity": Number(0.01, lower=0.0, strict=True),
+    "exponent": Number(2.0, lower=0.0, strict=True),
+    "viscous": Number(0.0, lower=0.0),
+    "side": Choice(("joint", "motor"), "joint"),
+    "regularization": Number(1e-3, lower=0.0),
+}
+PARTS = ("revolute", "prismatic")
+
+
+def _read_parts(problems: Problems, value: Any, path: str, schema: dict, factory: type) -> Any:
+    """``{ revolute = {...}, prismatic = {...} }`` of a joint model."""
+    parts = read_table(problems, value, path, {part: Sub(schema, factory) for part in PARTS})
+    if parts is None:
+        return INVALID
+    return {part: v for part, v in parts.items() if v is not None}
+
+
 _MODE = Choice(MODES, "free")
 _INPUT = Using(read_profile, None)
 # Keys of a coordinate table by mode ("profile" of a prescribed one is read separately).
@@ -504,8 +631,8 @@ _LINK = {
     "rotary_inertia": Boolean(False),
     "stiffening": Boolean(False),
     "damping": Sub(_DAMPING, Damping, optional=False),
-    "transmission": NotYet("joint flexibility (transmission)"),
-    "friction": NotYet("joint friction"),
+    "transmission": Using(lambda pr, v, path: _read_parts(pr, v, path, _TRANSMISSION, Transmission), {}),
+    "friction": Using(lambda pr, v, path: _read_parts(pr, v, path, _FRICTION, Friction), {}),
 }
 
 
@@ -542,6 +669,7 @@ def _check_link(problems: Problems, v: dict, path: str) -> None:
         problems.add(join(path, "front_length"),
                      f"front length outside the beam: {v['front_length']:g} > length {v['length']:g}",
                      "give front_length <= length")
+    _check_joint_models(problems, v, path)
     if v["beam"] != "rigid":
         _check_flexible(problems, v, path)
         return
@@ -560,6 +688,38 @@ def _check_link(problems: Problems, v: dict, path: str) -> None:
         elif section is None:
             problems.add(join(path, "section"), "missing: the beam's mass needs section.area",
                          f"add section = {{ area = ..., Iy = ..., Iz = ... }}, {give}")
+
+
+def _check_joint_models(problems: Problems, v: dict, path: str) -> None:
+    """Transmissions and friction sit on parts the joint has, and make sense there."""
+    joint = v["joint"]
+    has = {"revolute": joint in ("R", "RP"), "prismatic": joint in ("P", "RP")}
+    for key in ("transmission", "friction"):
+        for part in v[key]:
+            if not has[part]:
+                problems.add(join(join(path, key), part), f'joint "{joint}" has no {part} part',
+                             f"remove {key}.{part}, or choose a joint that has it")
+    for part, tr in v["transmission"].items():
+        where = join(join(path, "transmission"), part)
+        coordinate = v[part]
+        if tr.flexible and coordinate is not None and coordinate.mode == "prescribed":
+            problems.add(where, "a flexible transmission drives its joint through a spring, so the joint "
+                         "cannot be prescribed", f'make {part} free (or locked), or remove stiffness')
+        if tr.flexible and not tr.rotor_inertia > 0.0:
+            problems.add(join(where, "rotor_inertia"), "a flexible transmission's motor coordinate needs inertia",
+                         "give rotor_inertia > 0 (kg m^2; with gear_ratio n it adds n^2 rotor_inertia)")
+        if not tr.flexible:
+            for key in ("damping", "backlash", "motor_initial", "motor_initial_rate"):
+                if getattr(tr, key) not in (None, 0.0):
+                    problems.add(join(where, key), f"{key} needs a flexible transmission",
+                                 "give stiffness (N m/rad or N/m), or remove " + key)
+    for part, fr in v["friction"].items():
+        where = join(join(path, "friction"), part)
+        tr = v["transmission"].get(part)
+        if fr.side == "motor" and not (tr is not None and tr.flexible):
+            problems.add(join(where, "side"), 'side = "motor" needs a flexible transmission on this part '
+                         "(with a rigid one the motor moves with the joint)",
+                         f'use side = "joint", or give transmission.{part}.stiffness')
 
 
 def _check_flexible(problems: Problems, v: dict, path: str) -> None:
@@ -650,11 +810,77 @@ _SIMULATE = {
     "samples": Integer(501, lower=2),
 }
 
+LAWS = ("pd", "pid", "computed-torque")
+_CONTROLLER = {
+    "coordinate": Using(lambda pr, v, path: v if isinstance(v, str) else _not_a_name(pr, v, path), REQUIRED,
+                        missing_fix='add coordinate = "<link>.q" (or "<link>.eta")'),
+    "law": Choice(LAWS, "pd"),
+    "reference": Using(read_profile, REQUIRED, missing_fix='add reference = { profile = "quintic", start = ..., '
+                       'travel = ..., duration = ... } (or a number)'),
+    "kp": Number(0.0, lower=0.0),
+    "ki": Number(0.0, lower=0.0),
+    "kd": Number(0.0, lower=0.0),
+    "measure": Choice(("joint", "motor"), "joint"),
+}
+
+
+def _not_a_name(problems: Problems, value: Any, path: str) -> Any:
+    problems.add(path, f"expected a coordinate name, got {show(value)}", 'write e.g. coordinate = "arm.q"')
+    return INVALID
+
+
+def _read_controllers(problems: Problems, value: Any, path: str) -> Any:
+    if not isinstance(value, list):
+        problems.add(path, f"expected an array of tables, got {show(value)}",
+                     "write [[controller]] tables (note the double brackets)")
+        return INVALID
+    out = []
+    for i, item in enumerate(value):
+        if isinstance(item, Controller):
+            item = {k: getattr(item, k) for k in _CONTROLLER}
+        values = read_table(problems, item, join(path, i), _CONTROLLER)
+        out.append(INVALID if values is None else Controller(**values))
+    return INVALID if any(c is INVALID for c in out) else out
+
+
+def _check_controllers(problems: Problems, links: list[Link], controllers: list[Controller]) -> None:
+    """Each controller drives a free joint coordinate once, measured where it can be."""
+    parts = {}
+    for i, link in enumerate(links):
+        for part, kind in (("revolute", "q"), ("prismatic", "eta")):
+            c = getattr(link, part)
+            if c is not None:
+                parts[f"{link.name}.{kind}"] = (link, part, c)
+    seen = set()
+    for i, ctl in enumerate(controllers):
+        path = join("controller", i)
+        if ctl.coordinate not in parts:
+            problems.add(join(path, "coordinate"), f"{ctl.coordinate!r} is not a joint coordinate",
+                         f"use one of {', '.join(parts) or '(none)'}")
+            continue
+        link, part, c = parts[ctl.coordinate]
+        if c.mode != "free":
+            problems.add(join(path, "coordinate"), f"{ctl.coordinate} is {c.mode}; a controller drives a free coordinate",
+                         f'make {link.name}.{part} mode = "free", or remove this controller')
+        if ctl.coordinate in seen:
+            problems.add(join(path, "coordinate"), f"{ctl.coordinate} already has a controller", "keep one")
+        seen.add(ctl.coordinate)
+        tr = link.transmission.get(part)
+        if ctl.measure == "motor" and not (tr is not None and tr.flexible):
+            problems.add(join(path, "measure"), f"{ctl.coordinate} has no motor coordinate (no flexible transmission)",
+                         'use measure = "joint"')
+        if ctl.law == "computed-torque" and ctl.measure == "motor":
+            problems.add(join(path, "measure"), "computed torque tracks the joint coordinate", 'use measure = "joint"')
+        if ctl.law != "pid" and ctl.ki != 0.0:
+            problems.add(join(path, "ki"), f'law "{ctl.law}" has no integral action', 'use law = "pid", or remove ki')
+
+
 _SPEC = {
     "name": Identifier(),
     "gravity": Vector(3, (0.0, 0.0, -9.81)),
     "simulate": Sub(_SIMULATE, Simulation, optional=False),
     "link": Using(_read_links, REQUIRED, missing_fix="add at least one [[link]] table"),
+    "controller": Using(_read_controllers, []),
 }
 
 
@@ -662,7 +888,12 @@ def _read_spec(problems: Problems, value: Any) -> Spec | None:
     values = read_table(problems, value, "", _SPEC)
     if values is None:
         return None
-    return Spec(name=values["name"], links=values["link"], gravity=values["gravity"], simulate=values["simulate"])
+    before = len(problems)
+    _check_controllers(problems, values["link"], values["controller"])
+    if len(problems) > before:
+        return None
+    return Spec(name=values["name"], links=values["link"], gravity=values["gravity"], simulate=values["simulate"],
+                controllers=values["controller"])
 
 
 # --------------------------------------------------------------------------
@@ -675,7 +906,19 @@ def _spec_to_dict(spec: Spec, keep_profiles: bool) -> dict:
     if isinstance(links, (list, tuple)):
         links = [_link_to_dict(link, keep_profiles) for link in links]
     simulate = _table_to_dict(spec.simulate, _SPEC["simulate"])
-    return {"name": spec.name, "gravity": _plain(spec.gravity), "simulate": simulate, "link": links}
+    out = {"name": spec.name, "gravity": _plain(spec.gravity), "simulate": simulate, "link": links}
+    if spec.controllers:
+        out["controller"] = [_controller_to_dict(c, keep_profiles) for c in spec.controllers]
+    return out
+
+
+def _controller_to_dict(c: Any, keep_profiles: bool) -> Any:
+    if not isinstance(c, Controller):
+        return c
+    out = {k: getattr(c, k) for k in _CONTROLLER}
+    if isinstance(c.reference, Profile) and not keep_profiles:
+        out["reference"] = c.reference.to_dict()
+    return out
 
 
 def _link_to_dict(link: Any, keep_profiles: bool) -> Any:
@@ -683,15 +926,33 @@ def _link_to_dict(link: Any, keep_profiles: bool) -> Any:
         return link
     out: dict[str, Any] = {"name": link.name, "joint": link.joint}
     for key in _LINK:
-        if key in ("name", "joint", "transmission", "friction"):
+        if key in ("name", "joint"):
             continue
         value = getattr(link, key)
+        if key in ("transmission", "friction"):
+            if isinstance(value, dict):
+                value = {part: _dataclass_to_dict(model) for part, model in value.items()}
+            if value:
+                out[key] = value
+            continue
         if key in _INPUT_KEY:
             value = _coordinate_to_dict(value, _INPUT_KEY[key], keep_profiles)
         elif isinstance(_LINK[key], Sub):
             value = _table_to_dict(value, _LINK[key])
         if value is not None:
             out[key] = _plain(value)
+    return out
+
+
+def _dataclass_to_dict(obj: Any) -> Any:
+    """A joint model's table, unset (None) fields left out."""
+    if not hasattr(obj, "__dataclass_fields__"):
+        return obj
+    out = {}
+    for key in obj.__dataclass_fields__:
+        value = getattr(obj, key)
+        if value is not None:
+            out[key] = _dataclass_to_dict(value) if hasattr(value, "__dataclass_fields__") else _plain(value)
     return out
 
 

@@ -1,0 +1,113 @@
+"""Joint models of seed 001, added to any formulation's equations of the mechanism.
+
+A formulation derives the mechanism: links, payloads, gravity, beam elasticity.
+Every coordinate it does not know (the motors of flexible transmissions) has a
+zero row. This module adds, the same way for every formulation:
+
+* **rotor inertia** ``J = n^2 J_r`` reflected through gear ratio ``n``: on the
+  motor coordinate of a flexible transmission, else on the joint coordinate
+  (the rotor turns with it). The rotor's gyroscopic coupling with the carrying
+  link is neglected, as in seed 001 and Spong's model;
+* **flexible transmission** between motor ``q_m`` and joint ``q``:
+  ``tau_t = K f(delta) + C delta_dot`` with ``delta = q_m - q``, acting on the
+  joint and, with the opposite sign, on the motor. ``f`` is the backlash dead
+  zone: with ``c = clamp(delta, -alpha, alpha)``,
+  ``f = (delta - c) + (k_b / K) c``, so no torque passes inside the gap
+  unless the inner stiffness ``k_b`` is given; its potential
+  ``K (delta - c)^2 / 2 + k_b (c^2 / 2 + c (delta - c))`` is continuous with a
+  continuous derivative, so energy checks still hold. Emitted with
+  ``fmin``/``fmax``: no branches;
+* **friction** ``F(v) = [F_c + (F_s - F_c) exp(-|v/v_s|^delta)] sgn(v) + B v``
+  against the joint or the motor velocity, ``sgn(v) = tanh(v/eps)`` (or the exact
+  sign, compiled in when ``eps = 0``).
+
+Inputs ``u`` stay on the coordinate they are indexed by; the runtime routes a
+joint's input to its motor when there is one. Each transmission and friction
+force is also an output (``joint_forces``), so results can report them.
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from appell.layout import PART_KIND
+
+ZERO = sp.Integer(0)
+
+
+def dead_zone(delta, alpha, k_ratio):
+    """``(f, V/K)``: the backlash characteristic and its potential per unit stiffness."""
+    c = sp.Min(sp.Max(delta, -alpha), alpha)
+    gap = delta - c
+    return gap + k_ratio * c, gap**2 / 2 + k_ratio * (c**2 / 2 + c * gap)
+
+
+def friction_force(v, p, pre, exact):
+    """The friction law at velocity ``v`` with the parameters ``<pre>coulomb`` ... of ``p``."""
+    Fc, Fs = p[pre + "coulomb"], p[pre + "static"]
+    vs, k, B = p[pre + "stribeck_velocity"], p[pre + "exponent"], p[pre + "viscous"]
+    sgn = sp.sign(v) if exact else sp.tanh(v / p[pre + "regularization"])
+    return (Fc + (Fs - Fc) * sp.exp(-sp.Abs(v / vs) ** k)) * sgn + B * v
+
+
+def add_joint_models(eom, spec):
+    """``eom`` with the rotor inertias, transmissions and friction of ``spec`` added (in place)."""
+    layout, s = eom.layout, eom.symbols
+    p = s.p
+    q_index = {n: k for k, n in enumerate(layout.q_names)}
+    effort_index = {n: k for k, n in enumerate(layout.effort_names)}
+    M = [list(row) for row in eom.mass_matrix]
+    f = list(eom.forcing)
+    tau = list(eom.inverse_dynamics)
+    T, V = eom.kinetic_energy, eom.potential_energy
+    outputs = []
+
+    def act(name, force, qdd_term=ZERO):
+        """Add the generalised force ``force`` (and inertia term ``J qdd``) on coordinate ``name``."""
+        if name in q_index:
+            f[q_index[name]] += force
+        tau[effort_index[name]] += qdd_term - force
+
+    for link in spec.links:
+        for part, kind in PART_KIND.items():
+            tr, fr = link.transmission.get(part), link.friction.get(part)
+            if tr is None and fr is None:
+                continue
+            joint = f"{link.name}.{kind}"
+            pre = f"{joint}_"
+            q, qd, qdd = s.coordinate[joint]
+            motor = joint + "_motor" if tr is not None and tr.flexible else None
+            if tr is not None:
+                J = p[pre + "gear_ratio"] ** 2 * p[pre + "rotor_inertia"]
+                rotor = motor or joint
+                qm, qmd, qmdd = s.coordinate[rotor]
+                if rotor in q_index:
+                    k = q_index[rotor]
+                    M[k][k] += J
+                act(rotor, ZERO, J * qmdd)
+                T += J * qmd**2 / 2
+            if motor is not None:
+                K, C = p[pre + "stiffness"], p[pre + "damping"]
+                delta, ddelta = qm - q, qmd - qd
+                if tr.backlash is not None:
+                    shape, energy = dead_zone(delta, p[pre + "backlash_half_width"], p[pre + "backlash_stiffness"] / K)
+                else:
+                    shape, energy = delta, delta**2 / 2
+                transmitted = K * shape + C * ddelta
+                act(joint, transmitted)
+                act(motor, -transmitted)
+                V += K * energy
+                outputs.append((f"{joint}.transmission", transmitted))
+            if fr is not None:
+                on = motor if fr.side == "motor" else joint
+                F = friction_force(s.coordinate[on][1], p, pre, fr.exact)
+                act(on, -F)
+                outputs.append((f"{on}.friction", F))
+    assert [n for n, _ in outputs] == layout.joint_force_names
+    eom.mass_matrix, eom.forcing, eom.inverse_dynamics = M, f, tau
+    eom.kinetic_energy, eom.potential_energy = T, V
+    eom.joint_forces = outputs
+    return eom
+
+
+__all__ = ["add_joint_models", "dead_zone", "friction_force"]

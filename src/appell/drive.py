@@ -1,0 +1,103 @@
+"""Packing a model's profiles, inputs and controllers for the C drive (:mod:`appell._drive`).
+
+:func:`make_drive` turns the spec's prescribed profiles, input profiles and
+``[[controller]]`` tables (or replacements given to :func:`appell.simulate`)
+into flat arrays once; the integrator then calls :class:`appell._drive.Drive`,
+which evaluates all of them in C at every step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import AppellError
+from .profiles import Constant, Cycloidal, FromCallable, Profile, Quintic, Sine, Table, as_profile
+from .spec import Controller, Spec
+
+LAWS = {"pd": 0, "pid": 0, "computed-torque": 1}
+
+
+def pack_profile(profile: Profile | None):
+    """``(code, data)`` of a profile for the C drive; code 6 means a Python callable."""
+    if profile is None:
+        return 0, []
+    if isinstance(profile, Constant):
+        return 1, [profile.value]
+    if isinstance(profile, Cycloidal):
+        return 2, [profile.start, profile.travel, profile.duration]
+    if isinstance(profile, Quintic):
+        return 3, [profile.start, profile.travel, profile.duration]
+    if isinstance(profile, Sine):
+        return 4, [profile.amplitude, profile.frequency, profile.phase, profile.offset]
+    if isinstance(profile, Table):
+        s = profile._spline
+        n = s.c.shape[1]
+        return 5, [float(n), *s.x, *s.c.ravel()]
+    return 6, profile  # FromCallable or any other Profile: called back from C
+
+
+def input_target(model, name: str) -> str:
+    """The coordinate a joint's input acts on: its motor if it has one."""
+    motor = name + "_motor"
+    return motor if motor in model.q_names else name
+
+
+def make_drive(model, p=None, inputs=None, controllers=None):
+    """A :class:`appell._drive.Drive` for ``model`` with parameters ``p``.
+
+    ``inputs``: dict coordinate -> profile replacing the spec's (as in
+    :func:`appell.simulate`); ``controllers``: list of :class:`appell.Controller`
+    replacing the spec's ``[[controller]]`` tables (``[]`` for none).
+    """
+    from . import _drive
+
+    model_inputs = model.with_inputs(inputs) if inputs else model
+    if controllers is None:
+        controllers = model.spec.controllers
+    else:
+        spec = Spec(model.spec.name, model.spec.links, model.spec.gravity, model.spec.simulate,
+                    [c if isinstance(c, Controller) else Controller(**c) for c in controllers])
+        controllers = spec.validate().controllers
+    kinds, offsets, data, callables = [], [], [], []
+
+    def add(profile):
+        code, values = pack_profile(profile)
+        kinds.append(code)
+        if code == 6:
+            offsets.append(len(callables))
+            callables.append(values)
+        else:
+            offsets.append(len(data))
+            data.extend(float(v) for v in values)
+
+    for profile in model._prescribed:
+        add(profile)
+    for name in model.q_names:
+        add(model_inputs._inputs[model.q_names.index(name)])
+    q = {n: k for k, n in enumerate(model.q_names)}
+    law, measure, act, zslot, kp, ki, kd, ct_motor = [], [], [], [], [], [], [], []
+    for c in controllers:
+        add(as_profile(c.reference, f"controller {c.coordinate}: reference"))
+        law.append(LAWS[c.law])
+        measured = c.coordinate + "_motor" if c.measure == "motor" else c.coordinate
+        measure.append(q[measured])
+        act.append(q[input_target(model, c.coordinate)])
+        zslot.append(sum(1 for z in zslot if z >= 0) if c.law == "pid" else -1)
+        kp.append(c.kp)
+        ki.append(c.ki)
+        kd.append(c.kd)
+        motor = c.coordinate + "_motor"
+        ct_motor.append(q.get(motor, -1))
+    joint_kinds = {"q", "eta"}
+    coords = {c.name: c for c in model.layout.coordinates}
+    rigid_zero = [int(coords[n].kind not in joint_kinds and not n.endswith("_motor")) for n in model.q_names]
+    joint_of_motor = [q.get(n[: -len("_motor")], -1) if n.endswith("_motor") else -1 for n in model.q_names]
+    try:
+        return _drive.Drive(model._c.capsules(), len(model.q_names), len(model.prescribed_names),
+                            model.params(p), kinds, offsets, data, callables, law, measure, act, zslot,
+                            kp, ki, kd, joint_of_motor, rigid_zero, ct_motor)
+    except AttributeError as exc:  # a module compiled before the drive existed
+        raise AppellError(f"{model.module_file} has no C drive interface; rebuild it ({exc})") from None
+
+
+__all__ = ["make_drive", "pack_profile", "input_target", "FromCallable"]
