@@ -80,8 +80,7 @@ cdef void _eval(int kind, const double *c, double t, double *out) noexcept nogil
         n = <int>c[0]
         # breakpoints c[1 .. n+1], coefficients c0 at c[n+2], c1 at c[2n+2], ...
         if t < c[1]:
-            i = 0
-            out[0] = c[n + 2]
+            out[0] = c[4 * n + 2]
             return
         if t > c[n + 1]:
             i = n - 1
