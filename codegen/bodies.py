@@ -51,8 +51,9 @@ class LinkGibbs:
         self.bodies = list(bodies)
         S = sp.Add(*(b.gibbs(_A, _ALPHA, _W) for b in self.bodies))
         self.S = S
-        self._grad_a = [sp.diff(S, x) for x in _A]
-        self._grad_alpha = [sp.diff(S, x) for x in _ALPHA]
+        # factor_terms: d(m/2 a.a)/da is m/2 (2 a_x ...); the 2s would cost a product each
+        self._grad_a = [sp.factor_terms(sp.diff(S, x)) for x in _A]
+        self._grad_alpha = [sp.factor_terms(sp.diff(S, x)) for x in _ALPHA]
         H = [[sp.expand(sp.diff(g, y)) for y in (*_A, *_ALPHA)] for g in (*self._grad_a, *self._grad_alpha)]
         self.inertia = _inertia_from_hessian(H)
 

@@ -59,7 +59,13 @@ def build_chain(spec, layout, symbols, b):
             if c.kind in sym:
                 sym[c.kind] = symbols.coordinate[c.name]
         (q, qd, qdd), (eta, etad, etadd) = sym["q"], sym["eta"]
-        Roff = tuple(tuple(p[f"{n}.offset_R{r}{s}"] for s in (1, 2, 3)) for r in (1, 2, 3))
+        if link.offset.constant:
+            xyz, rows = link.offset.compiled()
+            Roff = tuple(tuple(_number(v) for v in row) for row in rows)
+            d = tuple(_number(v) for v in xyz)
+        else:
+            Roff = tuple(tuple(p[f"{n}.offset_R{r}{s}"] for s in (1, 2, 3)) for r in (1, 2, 3))
+            d = (p[f"{n}.offset_x"], p[f"{n}.offset_y"], p[f"{n}.offset_z"])
         if q == 0:
             R = Roff
         else:
@@ -69,7 +75,6 @@ def build_chain(spec, layout, symbols, b):
             col1 = add(scale(-sq, column(Roff, 0)), scale(cq, column(Roff, 1)))
             cols = (b.vec(col0, f"{n}_Rc1"), b.vec(col1, f"{n}_Rc2"), column(Roff, 2))
             R = tuple(tuple(cols[j][i2] for j in range(3)) for i2 in range(3))
-        d = (p[f"{n}.offset_x"], p[f"{n}.offset_y"], p[f"{n}.offset_z"])
         coords = []
         for c in by_link.get(i, []):
             cq_, cqd, cqdd = symbols.coordinate[c.name]
@@ -77,6 +82,11 @@ def build_chain(spec, layout, symbols, b):
         l0 = p[f"{n}.front_length"]
         frames.append(LinkFrame(i, n, q, qd, qdd, eta, etad, etadd, R, d, l0, coords))
     return frames
+
+
+def _number(x: float) -> sp.Expr:
+    """An exact 0 or +-1 where the offset has one, else the float."""
+    return sp.Integer(int(x)) if x in (0.0, 1.0, -1.0) else sp.Float(x)
 
 
 __all__ = ["JointCoordinate", "LinkFrame", "build_chain"]

@@ -107,6 +107,8 @@ class GibbsAppell:
         child = None
         for f, m, (_, wC, _, wT, _), (alC, aC, alT, aT) in reversed(list(zip(self.frames, self.links, vel, acc))):
             WT = Wrench.zero() if m.payload is None else m.payload.wrench(aT, alT, wT)
+            if m.tip_load is not None:  # the applied wrench, negated: it balances the inertial ones
+                WT = WT + m.tip_load
             if child is not None:
                 WT = WT + W_child.to_parent(child.R, child.d)
             WT = WT.named(b, f"{f.name}_WT{tag}")

@@ -42,12 +42,14 @@ def dead_zone(delta, alpha, k_ratio):
     return gap + k_ratio * c, gap**2 / 2 + k_ratio * (c**2 / 2 + c * gap)
 
 
-def friction_force(v, p, pre, exact):
-    """The friction law at velocity ``v`` with the parameters ``<pre>coulomb`` ... of ``p``."""
-    Fc, Fs = p[pre + "coulomb"], p[pre + "static"]
-    vs, k, B = p[pre + "stribeck_velocity"], p[pre + "exponent"], p[pre + "viscous"]
-    sgn = sp.sign(v) if exact else sp.tanh(v / p[pre + "regularization"])
-    return (Fc + (Fs - Fc) * sp.exp(-sp.Abs(v / vs) ** k)) * sgn + B * v
+def friction_force(v, p, pre, law):
+    """The friction law (a :class:`appell.spec.Friction`) at velocity ``v``, parameters ``<pre>coulomb`` ... of ``p``."""
+    level = p[pre + "coulomb"]
+    if law.stribeck:
+        vs, k = p[pre + "stribeck_velocity"], p[pre + "exponent"]
+        level += (p[pre + "static"] - level) * sp.exp(-sp.Abs(v / vs) ** k)
+    sgn = sp.sign(v) if law.exact else sp.tanh(v / p[pre + "regularization"])
+    return level * sgn + p[pre + "viscous"] * v
 
 
 def add_joint_models(eom, spec):
@@ -100,7 +102,7 @@ def add_joint_models(eom, spec):
                 outputs.append((f"{joint}.transmission", transmitted))
             if fr is not None:
                 on = motor if fr.side == "motor" else joint
-                F = friction_force(s.coordinate[on][1], p, pre, fr.exact)
+                F = friction_force(s.coordinate[on][1], p, pre, fr)
                 act(on, -F)
                 outputs.append((f"{on}.friction", F))
     assert [n for n, _ in outputs] == layout.joint_force_names

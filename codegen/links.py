@@ -40,6 +40,7 @@ class LinkModel:
         self.p = symbols.p
         self.internal = [c for c in frame.coordinates if c.info.kind != "q"]
         self.payload = _payload(link, layout, symbols, frame.index)
+        self.tip_load = _tip_load(link, symbols)
 
     # -- time derivatives along the internal coordinates -------------------------
     def dt(self, expr):
@@ -165,6 +166,14 @@ def _payload(link, layout, symbols, index):
         return None
     p, n = symbols.p, link.name
     return LinkGibbs([RigidBody(p[f"{n}.payload_mass"], ZERO3, tuple(p[f"{n}.payload_{k}"] for k in INERTIA_KEYS))])
+
+
+def _tip_load(link, symbols):
+    """The external wrench at the tip frame as a Wrench *of inertial kind* (its negative), or None."""
+    if link.tip_load is None:
+        return None
+    p, n = symbols.p, link.name
+    return Wrench(tuple(-p[f"{n}.tip_force_{a}"] for a in "xyz"), tuple(-p[f"{n}.tip_moment_{a}"] for a in "xyz"))
 
 
 def link_model(link, layout, symbols, b, frame) -> LinkModel:

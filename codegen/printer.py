@@ -85,7 +85,7 @@ def _count(e, ops):
 
 
 def total(ops: Counter) -> int:
-    return sum(ops[k] for k in ("add", "mul", "div", "call"))
+    return sum(ops.get(k, 0) for k in ("add", "mul", "div", "call"))
 
 
 def cholesky_ops(n: int) -> Counter:

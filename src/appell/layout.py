@@ -111,6 +111,8 @@ class Layout:
                     "coordinates": {c.kind: c.mode for c in self.coordinates if c.link == i},
                     **_flexible_topology(link),
                     **_joint_model_topology(link),
+                    **({"offset": link.offset.compiled()} if link.offset.constant else {}),
+                    **({"tip_load": True} if link.tip_load is not None else {}),
                 }
                 for i, (link, name, joint, beam, massive, payload) in enumerate(
                     zip(self.spec.links, self.links, self.joints, self.beams, self.massive, self.payloads)
@@ -155,7 +157,8 @@ def _joint_model_topology(link) -> dict:
     out = {}
     tr = {PART_KIND[part]: {"flexible": t.flexible, "backlash": t.backlash is not None}
           for part, t in link.transmission.items()}
-    fr = {PART_KIND[part]: {"side": f.side, "exact": f.exact} for part, f in link.friction.items()}
+    fr = {PART_KIND[part]: {"side": f.side, "exact": f.exact, "stribeck": f.stribeck}
+          for part, f in link.friction.items()}
     if tr:
         out["transmission"] = tr
     if fr:
@@ -175,7 +178,8 @@ def joint_model_params(link) -> list[str]:
             names += [pre + "backlash_half_width", pre + "backlash_stiffness"]
     for part, f in link.friction.items():
         pre = f"{link.name}.{PART_KIND[part]}_"
-        names += [pre + k for k in ("coulomb", "static", "stribeck_velocity", "exponent", "viscous")]
+        names += [pre + k for k in ("coulomb", "static", "stribeck_velocity", "exponent", "viscous")
+                  if f.stribeck or k in ("coulomb", "viscous")]
         if not f.exact:
             names.append(pre + "regularization")
     return names
@@ -212,8 +216,9 @@ def _param_names(spec, massive, payloads) -> list[str]:
     names = ["gravity_x", "gravity_y", "gravity_z"]
     for link, has_mass, has_payload in zip(spec.links, massive, payloads):
         n = link.name
-        names += [f"{n}.offset_x", f"{n}.offset_y", f"{n}.offset_z"]
-        names += [f"{n}.offset_{k}" for k in ROTATION_KEYS]
+        if not link.offset.constant:
+            names += [f"{n}.offset_x", f"{n}.offset_y", f"{n}.offset_z"]
+            names += [f"{n}.offset_{k}" for k in ROTATION_KEYS]
         names.append(f"{n}.front_length")
         if link.beam != "rigid":
             names += [f"{n}.{k}" for k in FLEXIBLE_KEYS]
@@ -225,6 +230,8 @@ def _param_names(spec, massive, payloads) -> list[str]:
         if has_payload:
             names.append(f"{n}.payload_mass")
             names += [f"{n}.payload_{k}" for k in INERTIA_KEYS]
+        if link.tip_load is not None:
+            names += [f"{n}.tip_{w}_{a}" for w in ("force", "moment") for a in "xyz"]
         names += joint_model_params(link)
     return names
 
@@ -256,5 +263,8 @@ def default_params(spec, layout: Layout | None = None) -> dict[str, float]:
         if link.payload is not None:
             values[f"{n}.payload_mass"] = float(link.payload.mass)
             values.update({f"{n}.payload_{k}": float(v) for k, v in zip(INERTIA_KEYS, link.payload.inertia)})
+        if link.tip_load is not None:
+            for w in ("force", "moment"):
+                values.update(zip((f"{n}.tip_{w}_{a}" for a in "xyz"), map(float, getattr(link.tip_load, w))))
         values.update(_joint_model_values(link))
     return {name: float(values[name]) for name in layout.param_names}

@@ -53,6 +53,7 @@ __all__ = [
     "Section",
     "Payload",
     "Damping",
+    "TipLoad",
     "Coordinate",
     "Transmission",
     "Backlash",
@@ -85,11 +86,26 @@ class Offset:
     """Constant placement of a collar frame in the parent's tip frame.
 
     ``xyz`` (m) is the translation, ``rpy = (roll, pitch, yaw)`` (rad) the
-    rotation ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
+    rotation ``R = Rz(yaw) Ry(pitch) Rx(roll)``. Offsets are runtime parameters;
+    ``constant = true`` compiles them in as numbers instead, so that the zeros and
+    ones of a Denavit–Hartenberg-like placement fold away (changing it then rebuilds).
     """
 
     xyz: tuple[float, float, float] = _ZERO3
     rpy: tuple[float, float, float] = _ZERO3
+    constant: bool = False
+
+    def compiled(self) -> tuple[tuple[float, ...], tuple[tuple[float, ...], ...]]:
+        """``(xyz, R rows)`` as compiled in: entries within 1e-12 of 0 or +-1 snapped to them."""
+        def snap(x):
+            x = float(x)
+            for exact in (0.0, 1.0, -1.0):
+                if abs(x - exact) < 1e-12:
+                    return exact
+            return x
+
+        R = self.rotation()
+        return tuple(snap(v) for v in self.xyz), tuple(tuple(snap(R[i, j]) for j in range(3)) for i in range(3))
 
     def rotation(self) -> np.ndarray:
         """The 3x3 rotation matrix ``Rz(yaw) @ Ry(pitch) @ Rx(roll)``."""
@@ -150,6 +166,15 @@ class Payload:
 
 
 @dataclass
+class TipLoad:
+    """A constant external wrench on the link at its tip frame's origin, in the tip frame
+    (it turns with the link): ``force`` (N) and ``moment`` (N m)."""
+
+    force: tuple[float, float, float] = _ZERO3
+    moment: tuple[float, float, float] = _ZERO3
+
+
+@dataclass
 class Damping:
     """Kelvin-Voigt internal damping ``kelvin_voigt`` (s) and air damping ``air`` (N s/m^2)."""
 
@@ -204,8 +229,9 @@ class Friction:
     (``side = "motor"``, needs a flexible transmission to differ). ``sgn`` is
     ``tanh(v / regularization)``: a block pushed by less than ``static`` creeps at about
     ``regularization * atanh(force / static)``; ``regularization = 0`` compiles the exact
-    sign (for implicit integrators that step over the discontinuity). ``static`` defaults
-    to ``coulomb``.
+    sign (for implicit integrators that step over the discontinuity). Without ``static``
+    the law is Coulomb and viscous only (``static = coulomb``; the Stribeck term is not
+    compiled, and ``stribeck_velocity``, ``exponent`` are unused).
     """
 
     coulomb: float = 0.0
@@ -219,6 +245,10 @@ class Friction:
     @property
     def exact(self) -> bool:
         return self.regularization == 0.0
+
+    @property
+    def stribeck(self) -> bool:
+        return self.static is not None
 
 
 @dataclass
@@ -274,6 +304,7 @@ class Link:
     rotary_inertia: bool = False
     stiffening: bool = False
     damping: Damping = field(default_factory=Damping)
+    tip_load: TipLoad | None = None
     transmission: dict = field(default_factory=dict)  # "revolute" / "prismatic" -> Transmission
     friction: dict = field(default_factory=dict)  # "revolute" / "prismatic" -> Friction
 
@@ -520,7 +551,7 @@ class NotYet:
 
 _NONNEG = Number(lower=0.0)
 
-_OFFSET = {"xyz": Vector(3, _ZERO3), "rpy": Vector(3, _ZERO3)}
+_OFFSET = {"xyz": Vector(3, _ZERO3), "rpy": Vector(3, _ZERO3), "constant": Boolean(False)}
 _BODY = {"mass": _NONNEG, "com": Vector(3, _ZERO3), "inertia": Inertia()}
 _MATERIAL = {
     "density": _NONNEG,
@@ -530,6 +561,7 @@ _MATERIAL = {
 }
 _SECTION = {"area": _NONNEG, "Iy": _NONNEG, "Iz": _NONNEG}
 _PAYLOAD = {"mass": _NONNEG, "inertia": Inertia()}
+_TIP_LOAD = {"force": Vector(3, _ZERO3), "moment": Vector(3, _ZERO3)}
 _DAMPING = {"kelvin_voigt": Number(0.0, lower=0.0), "air": Number(0.0, lower=0.0)}
 
 _BACKLASH = {"half_width": _NONNEG, "stiffness": Number(0.0, lower=0.0)}
@@ -626,6 +658,7 @@ _LINK = {
     "material": Sub(_MATERIAL, Material),
     "section": Sub(_SECTION, Section),
     "payload": Sub(_PAYLOAD, Payload),
+    "tip_load": Sub(_TIP_LOAD, TipLoad),
     "modes": Integer(0, lower=0),
     "tail": Choice(TAILS, "none"),
     "rotary_inertia": Boolean(False),
