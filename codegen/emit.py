@@ -124,6 +124,12 @@ def functions(eom, prefix: str, count_parts: bool = False) -> list[Function]:
                  [("energy[0]", eom.kinetic_energy), ("energy[1]", eom.potential_energy)], "kinetic, potential energy"),
         Function(f"{prefix}_points", f"{common}, double *points",
                  [(f"points[{k}]", e) for k, e in enumerate(eom.points)], "base-frame positions, 3 per point, then local tip deflections"),
+        Function(
+            f"{prefix}_reactions",
+            "double t, const double *x, const double *qdd, const double *pr, const double *p, double *wrench",
+            [(f"wrench[{i}]", e) for i, e in enumerate(eom.reactions or [sp.nan] * (6 * len(eom.layout.links)))],
+            "per link: force and moment the parent exerts at the collar (collar frame), for qdd",
+        ),
         Function(f"{prefix}_joint_forces", f"{common}, double *forces",
                  [(f"forces[{k}]", e) for k, (_, e) in enumerate(eom.joint_forces)],
                  "transmission and friction forces of the joint models"),
@@ -186,6 +192,7 @@ def emit(eom, module_name: str, count_parts: bool = False) -> tuple[dict, dict]:
         ndeflections=len(lay.deflection_names),
         neffort=len(lay.effort_names),
         njoint=len(lay.joint_force_names),
+        nlinks=len(lay.links),
         op_lines=op_lines,
         layout_comment=_layout_comment(lay, eom.param_names),
     )

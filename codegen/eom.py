@@ -19,7 +19,10 @@ class EquationsOfMotion:
     accelerations, for the free coordinates and then the prescribed ones;
     ``forcing`` includes the applied forces ``u``; ``points`` holds the base-frame
     positions of :attr:`Layout.point_names`, three entries each; ``joint_forces``
-    the transmission and friction forces of :attr:`Layout.joint_force_names`.
+    the transmission and friction forces of :attr:`Layout.joint_force_names`;
+    ``reactions`` per link the wrench (force, then moment about the collar origin,
+    in the collar frame) that the parent exerts on the link and everything
+    outboard of it, for the accelerations ``qdd`` of inverse dynamics.
     """
 
     formulation: str
@@ -33,6 +36,7 @@ class EquationsOfMotion:
     potential_energy: sp.Expr
     points: list  # 3 * npoints
     joint_forces: list = field(default_factory=list)  # (name, expr): Layout.joint_force_names
+    reactions: list = field(default_factory=list)  # 6 per link: force, moment at the collar, collar frame
     seconds: float = 0.0
     notes: dict = field(default_factory=dict)
 
@@ -54,7 +58,7 @@ class EquationsOfMotion:
         Returns a dict of functions with the argument order of the C interface:
         ``mass_matrix(q, pr, p)``, ``forcing(q, qd, pr, p, u)``,
         ``inverse_dynamics(q, qd, qdd, pr, p)``, ``energy(q, qd, pr, p)``,
-        ``points(q, pr, p)``, ``joint_forces(q, qd, pr, p)``. The intermediates go in as sympy's ``cse`` hook, so
+        ``points(q, pr, p)``, ``joint_forces(q, qd, pr, p)``, ``reactions(q, qd, qdd, pr, p)``. The intermediates go in as sympy's ``cse`` hook, so
         nothing is expanded.
         """
         s = self.symbols
@@ -70,6 +74,7 @@ class EquationsOfMotion:
             "energy": make([s.q, s.qd, s.pr, s.params], [self.kinetic_energy, self.potential_energy]),
             "points": make([s.q, s.pr, s.params], self.points),
             "joint_forces": make([s.q, s.qd, s.pr, s.params], [e for _, e in self.joint_forces]),
+            "reactions": make([s.q, s.qd, s.qdd, s.pr, s.params], self.reactions),
         }
 
     def needed_defs(self, outputs):

@@ -103,6 +103,7 @@ class GibbsAppell:
         """``dS/dq_ddot_k - Q_gravity_k`` for every coordinate (elastic forces not included)."""
         b, tag = self.b, "0" if bias else ""
         tau = {}
+        self.reactions = [None] * len(self.frames)
         W_child = Wrench.zero()  # at the collar of the next link, its frame
         child = None
         for f, m, (_, wC, _, wT, _), (alC, aC, alT, aT) in reversed(list(zip(self.frames, self.links, vel, acc))):
@@ -114,6 +115,7 @@ class GibbsAppell:
             WT = WT.named(b, f"{f.name}_WT{tag}")
             own, g = m.own_gibbs(aC, alC, wC, bias)
             WC = (own + WT.to_parent(_tip_rows(m), m.tip_p())).named(b, f"{f.name}_WC{tag}")
+            self.reactions[f.index] = WC
             for c in f.coordinates:
                 if c.info.kind == "q":
                     tau[c.info.name] = WC.n[2]
@@ -214,6 +216,7 @@ class GibbsAppell:
         layout, s = self.layout, self.s
         vel = self.velocities()
         tau = self.generalized_forces(vel, self.accelerations(vel, False), False)
+        reactions = [e for W in self.reactions for e in (*W.f, *W.n)]
         bias = self.generalized_forces(vel, self.accelerations(vel, True), True)
         Q = {}
         for m in self.links:
@@ -240,6 +243,7 @@ class GibbsAppell:
             kinetic_energy=T,
             potential_energy=V,
             points=points + deflections,
+            reactions=reactions,
             seconds=time.perf_counter() - t0,
         )
 

@@ -396,3 +396,41 @@ def test_spec_with_joint_models_round_trips():
     assert again.to_dict() == spec.to_dict()
     assert again.links[0].transmission["revolute"].backlash.stiffness == 40.0
     assert again.links[1].friction["prismatic"].exact
+
+
+# --------------------------------------------------------------------------
+# Joint reactions
+# --------------------------------------------------------------------------
+
+
+def test_reaction_of_a_hanging_link_balances_its_weight(build_model):
+    m, c = 1.5, (0.3, 0.05, -0.02)
+    spec = _spec([{"name": "arm", "joint": "R", "offset": {"rpy": [HALF_PI, 0.0, 0.0]},
+                   "body": {"mass": m, "com": list(c), "inertia": [0.01, 0.02, 0.03, 0.0, 0.0, 0.0]},
+                   "revolute": {"mode": "locked", "initial": 0.7}}], "hanging", gravity=(0.0, 0.0, -9.81))
+    model = build_model(spec)
+    w = model.reactions(0.0, np.zeros(0))["arm"]
+    Rx = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], dtype=float)
+    Rz = np.array([[math.cos(0.7), -math.sin(0.7), 0], [math.sin(0.7), math.cos(0.7), 0], [0, 0, 1]])
+    R = Rx @ Rz  # collar in base
+    weight = R.T @ np.array([0.0, 0.0, -9.81 * m])
+    assert rel_err(w[:3], -weight) < 1e-14
+    assert rel_err(w[3:], -np.cross(c, weight)) < 1e-14
+    assert rel_err(model.inverse_dynamics(0.0, [], [], [])[0], w[5]) < 1e-14  # the locked joint's torque
+
+
+def test_reactions_carry_the_joint_efforts(build_model):
+    """About the axis of a revolute joint and along a slide, the reaction is the joint's effort."""
+    from conftest import chain_spec, random_params, random_state
+
+    spec = chain_spec(["RP", "R", "P"], name="react")
+    model = build_model(spec)
+    rng = np.random.default_rng(11)
+    for _ in range(3):
+        p = random_params(rng, model)
+        x = random_state(rng, model)
+        qdd = rng.normal(size=len(model.q_names))
+        tau = dict(zip(model.effort_names, model.inverse_dynamics(0.0, x[:4], x[4:], qdd, p)))
+        w = model.reactions(0.0, x, qdd, p)
+        assert rel_err(w["l0"][5], tau["l0.q"]) < 1e-12 and rel_err(w["l1"][5], tau["l1.q"]) < 1e-12
+        assert rel_err(w["l0"][0], tau["l0.eta"]) < 1e-12 and rel_err(w["l2"][0], tau["l2.eta"]) < 1e-12

@@ -41,6 +41,10 @@ def cmd_info(args) -> int:
     print(f"points       {', '.join(model.point_names)}")
     if model.deflection_names:
         print(f"deflections  {', '.join(model.deflection_names)}")
+    if model.joint_force_names:
+        print(f"joint forces {', '.join(model.joint_force_names)}")
+    for c in spec.controllers:
+        print(f"controller   {c.coordinate}: {c.law} kp={c.kp:g} ki={c.ki:g} kd={c.kd:g} on the {c.measure}")
     print("operations   (after CSE)")
     for name, ops in model.ops.items():
         total = sum(ops.values())
@@ -115,7 +119,8 @@ def parser() -> argparse.ArgumentParser:
     def with_spec(name, help_):
         p = sub.add_parser(name, help=help_)
         p.add_argument("spec", help="spec file (TOML)")
-        p.add_argument("--formulation", default="gibbs-appell", help="derivation (default gibbs-appell)")
+        p.add_argument("--formulation", default="gibbs-appell",
+                       help="derivation: gibbs-appell (default), newton-euler or gibbs-appell-4x4")
         return p
 
     with_spec("build", "derive, emit and compile (cached)").set_defaults(fn=cmd_build)

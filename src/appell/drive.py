@@ -12,7 +12,7 @@ import numpy as np
 
 from .errors import AppellError
 from .profiles import Constant, Cycloidal, FromCallable, Profile, Quintic, Sine, Table, as_profile
-from .spec import Controller, Spec
+from .spec import read_controllers
 
 LAWS = {"pd": 0, "pid": 0, "computed-torque": 1}
 
@@ -55,9 +55,7 @@ def make_drive(model, p=None, inputs=None, controllers=None):
     if controllers is None:
         controllers = model.spec.controllers
     else:
-        spec = Spec(model.spec.name, model.spec.links, model.spec.gravity, model.spec.simulate,
-                    [c if isinstance(c, Controller) else Controller(**c) for c in controllers])
-        controllers = spec.validate().controllers
+        controllers = read_controllers(model.spec, controllers)
     kinds, offsets, data, callables = [], [], [], []
 
     def add(profile):

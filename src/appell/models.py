@@ -260,6 +260,20 @@ class Model:
             self._open_loop = d
         return d
 
+    def reactions(self, t, x, qdd=None, p=None) -> dict:
+        """Per link, the wrench ``[fx, fy, fz, nx, ny, nz]`` (N, N m) that its parent exerts on it and
+        on everything outboard, at the collar origin in the collar frame, when the free coordinates
+        accelerate at ``qdd`` (default: the accelerations of the spec's inputs at ``t``). The
+        mechanism's reaction: rotor inertia and friction act on the drive side, not in it."""
+        x = self._vec(x)
+        if qdd is None:
+            qdd = self.rhs(t, x, p)[len(self.q_names):]
+        w = self._c.reactions(t, x, self._vec(qdd), self.prescribed(t), self.params(p))
+        if np.isnan(w).all() and len(w):
+            raise AppellError(f"the {self.formulation} formulation does not provide joint reactions; "
+                              "build with formulation='gibbs-appell'")
+        return {name: w[k] for k, name in enumerate(self.layout.links)}
+
     def joint_forces(self, t, x, p=None) -> dict:
         """Transmission (``"<joint>.transmission"``) and friction (``"<coordinate>.friction"``) forces,
         N m or N: the torque the transmission passes to the link, the friction against the velocity."""

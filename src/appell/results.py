@@ -99,6 +99,21 @@ class Result:
         flat = self._along("joint_forces", lambda t, x: m._c.joint_forces(t, x, m.prescribed(t), self.p))
         return {n: flat[:, k] for k, n in enumerate(m.joint_force_names)}
 
+    def reactions(self):
+        """Dict link name -> (samples x 6) joint reaction wrench (see :meth:`appell.Model.reactions`)
+        along the motion, with the accelerations the simulation had."""
+        m = self.model
+        nq = len(m.q_names)
+        if "reactions" not in self._cache:
+            rows = []
+            for k, t in enumerate(self.t):
+                x = self.x[k]
+                qdd = m.rhs(t, x, self.p)[nq:] if self.drive is None else self.drive(t, self._state(k))[nq : 2 * nq]
+                rows.append(np.concatenate(list(m.reactions(t, x, qdd, self.p).values())))
+            self._cache["reactions"] = np.array(rows)
+        flat = self._cache["reactions"]
+        return {n: flat[:, 6 * k : 6 * k + 6] for k, n in enumerate(m.layout.links)}
+
     def efforts(self):
         """Generalised forces over ``model.effort_names`` per sample that realise the motion: on a
         free coordinate the applied input (plus control), on a prescribed one the drive force or

@@ -876,6 +876,16 @@ def _read_controllers(problems: Problems, value: Any, path: str) -> Any:
     return INVALID if any(c is INVALID for c in out) else out
 
 
+def read_controllers(spec: Spec, controllers) -> list[Controller]:
+    """Check ``controllers`` (Controller objects or their tables) against ``spec``; one SpecError for all."""
+    problems = Problems()
+    out = _read_controllers(problems, list(controllers), "controllers")
+    if out is not INVALID:
+        _check_controllers(problems, spec.links, out)
+    problems.raise_if_any()
+    return out
+
+
 def _check_controllers(problems: Problems, links: list[Link], controllers: list[Controller]) -> None:
     """Each controller drives a free joint coordinate once, measured where it can be."""
     parts = {}
