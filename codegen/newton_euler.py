@@ -70,7 +70,9 @@ payload (every inertia entry a parameter):
     (Gibbs–Appell         20   169   911  2021)
 
 (only at N = 1, where there is nothing outboard to recompute, are the unit
-passes a few ops cheaper). The derivative of inverse dynamics with respect to
+passes a few ops cheaper). A flexible Euler–Bernoulli RP link (2 modes per
+plane, flexible tail, rotary inertia, stiffening, payload) carrying a rigid RP
+link: 3878 (unit) against 3177 (composite; Gibbs–Appell 3176). The derivative of inverse dynamics with respect to
 ``q_ddot`` was not tried: it needs the chain rule through every named
 intermediate and yields the unit passes' expressions again. Inverse dynamics
 of the same chains costs 68, 337, 1015, 1693 ops (Gibbs–Appell 69, 341, 1025,
