@@ -65,7 +65,7 @@ class EquationsOfMotion:
 
         def make(args, outputs):
             defs = self.needed_defs(outputs)
-            return sp.lambdify(args, outputs, modules="math", cse=lambda exprs: (defs, exprs), dummify=True)
+            return sp.lambdify(args, outputs, modules="math", cse=lambda exprs: (defs, exprs), dummify=False)
 
         return {
             "mass_matrix": make([s.q, s.pr, s.params], self.mass_matrix),

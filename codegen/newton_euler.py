@@ -81,7 +81,6 @@ of the same chains costs 68, 337, 1015, 1693 ops (Gibbs–Appell 69, 341, 1025,
 
 from __future__ import annotations
 
-import dataclasses
 import time
 
 import sympy as sp
@@ -285,6 +284,8 @@ class NewtonEuler:
         W_child, child = Wrench.zero(), None
         for f, m, (_, wC, _, wT, _), (alC, aC, alT, aT) in reversed(list(zip(self.frames, self.links, vel, acc))):
             WT = self.payload_wrench(m, aT, alT, wT)
+            if m.tip_load is not None:  # the applied wrench enters negated, as the inertial ones
+                WT = WT + m.tip_load
             if child is not None:
                 WT = WT + W_child.to_parent(child.R, child.d)
             WT = WT.named(b, f"{f.name}_ne_WT{tag}")
@@ -496,9 +497,8 @@ class NewtonEuler:
             points += [*oC, *oT]
         for m in self.links:
             points += list(m.deflections().values())
-        extra = {"reactions": reactions} if "reactions" in _EOM_FIELDS else {}
         return EquationsOfMotion(
-            **extra,
+            reactions=reactions,
             formulation=self.formulation,
             layout=layout,
             symbols=s,
@@ -514,7 +514,6 @@ class NewtonEuler:
         )
 
 
-_EOM_FIELDS = {f.name for f in dataclasses.fields(EquationsOfMotion)}
 
 
 def _is_free(frame, kind):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 import appell
 from appell.codegen import derive
@@ -64,14 +65,15 @@ def _moved(spec):
     return spec
 
 
-def test_tip_load_is_balanced_by_the_joint_efforts():
+@pytest.mark.parametrize("formulation", ["gibbs-appell", "newton-euler"])
+def test_tip_load_is_balanced_by_the_joint_efforts(formulation):
     """Static arm: a force F_y and moment M_z at the tip of a revolute link of front length l
     need the joint torque -(l F_y + M_z); a force F_x on a slide needs -F_x."""
     l, Fy, Mz, Fx = 0.7, 3.0, 0.5, 2.0
     spec = appell.Spec.from_dict({"name": "loaded", "gravity": [0, 0, 0], "link": [
         {"name": "arm", "joint": "RP", "front_length": l, "body": {"mass": 1.0, "inertia": [0.1] * 3 + [0.0] * 3},
          "tip_load": {"force": [Fx, Fy, 0.0], "moment": [0.0, 0.0, Mz]}}]})
-    eom = derive(spec)
+    eom = derive(spec, formulation)
     fn = eom.lambdify()
     p = list(default_params(spec).values())
     tau = fn["inverse_dynamics"]([0.4, 0.0], [0.0, 0.0], [0.0, 0.0], [], p)

@@ -230,15 +230,23 @@ cdef class Drive:
         return 0
 
     def __call__(self, double t, s):
-        cdef double[::1] sv = np.ascontiguousarray(s, dtype=float)
         cdef int nq = self.nq, k, rc
-        if sv.shape[0] != 2 * nq + self.nz:
-            raise ValueError(f"state: expected {2 * nq + self.nz} values, got {sv.shape[0]}")
-        cdef cnp.ndarray out = np.empty(2 * nq + self.nz)
-        cdef double[::1] o = out
-        self._inputs(t, &sv[0] if nq else &self.x[0], &sv[2 * nq] if self.nz else &self.x[0])
-        rc = self.rhs(t, &sv[0] if nq else &self.x[0], &self.pr[0], &self.p[0], &self.u[0],
-                      &o[0] if nq else &self.x[0])
+        cdef Py_ssize_t n = 2 * nq + self.nz
+        cdef cnp.ndarray arr
+        if cnp.PyArray_Check(s) and cnp.PyArray_TYPE(<cnp.ndarray>s) == cnp.NPY_DOUBLE \
+                and cnp.PyArray_NDIM(<cnp.ndarray>s) == 1 and cnp.PyArray_IS_C_CONTIGUOUS(<cnp.ndarray>s):
+            arr = <cnp.ndarray>s
+        else:
+            arr = np.ascontiguousarray(s, dtype=float)
+        if cnp.PyArray_NDIM(arr) != 1 or cnp.PyArray_DIM(arr, 0) != n:
+            raise ValueError(f"state: expected {n} values, got shape {np.shape(s)}")
+        cdef cnp.npy_intp dims[1]
+        dims[0] = n
+        cdef cnp.ndarray out = cnp.PyArray_EMPTY(1, dims, cnp.NPY_DOUBLE, 0)
+        cdef double *sv = <double *>cnp.PyArray_DATA(arr) if n else &self.x[0]
+        cdef double *o = <double *>cnp.PyArray_DATA(out) if n else &self.x[0]
+        self._inputs(t, sv, sv + 2 * nq)
+        rc = self.rhs(t, sv, &self.pr[0], &self.p[0], &self.u[0], o)
         if rc:
             raise FloatingPointError(f"mass matrix is not positive definite (pivot {rc}) at t={t}")
         for k in range(self.nc):

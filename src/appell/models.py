@@ -242,7 +242,7 @@ class Model:
                 except (TypeError, ValueError):
                     pass
             else:
-                return self.drive(controllers=[])(t, x)
+                return (self._open_loop or self.drive(controllers=[]))(t, x)
         return self._c.rhs(t, self._vec(x), self.prescribed(t), self.params(p), self.inputs(t, u))
 
     def drive(self, p=None, inputs=None, controllers=None):
