@@ -17,7 +17,6 @@ compiled Newton–Euler == compiled Gibbs–Appell.
 from __future__ import annotations
 
 import math
-from unittest import mock
 
 import numpy as np
 import pytest
@@ -34,22 +33,7 @@ WORST = {}  # largest relative difference seen per output, reported by test_repo
 
 
 def lambdify(eom):
-    """``eom.lambdify()`` with sympy's ``dummify`` off.
-
-    ``dummify=True`` makes sympy re-walk every expression to swap the arguments for dummies,
-    which costs 15x the rest on a flexible model (30 s instead of 2 s); every input
-    symbol's name here is a plain identifier, so the generated Python is the same.
-    """
-    import sympy
-
-    original = sympy.lambdify
-
-    def fast(*args, **kwargs):
-        kwargs["dummify"] = False
-        return original(*args, **kwargs)
-
-    with mock.patch.object(sympy, "lambdify", fast):
-        return eom.lambdify()
+    return eom.lambdify()
 
 
 def derive_both(spec, mass_matrix="composite", joint_layer=False):
@@ -341,6 +325,29 @@ def test_compiled_newton_euler_equals_lambdified_and_gibbs_appell(build_model):
         pn, pg = ne.points(t, x, p), ga.points(t, x, p)
         for k in ne.point_names:
             assert rel_err(pn[k], pg[k]) < TOL
+
+
+def test_every_joint_model_agrees():
+    """Rotor inertia, flexible transmissions with backlash, friction of every kind: the shared joint
+    layer on top of either formulation."""
+    from test_joints import every_law_spec
+
+    compare(every_law_spec(), seed=21, joint_layer=True)
+
+
+def test_tip_load_and_constant_offsets_agree():
+    spec = chain_spec(["RP", "R", "P"], name="loaded")
+    spec.links[2].tip_load = appell.TipLoad(force=(1.0, -2.0, 0.5), moment=(0.3, 0.0, -0.4))
+    spec.links[1].offset = appell.Offset(xyz=(0.1, 0.0, 0.2), rpy=(math.pi / 2, 0.0, 0.0), constant=True)
+    ga, ne = derive_both(spec)
+    fg, fn = lambdify(ga), lambdify(ne)
+    p = [default_params(spec)[n] for n in ga.param_names]
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        q, qd, qdd, pr = random_motion(rng, ga.layout)
+        for name, args in (("inverse_dynamics", (q, qd, qdd, pr, p)), ("forcing", (q, qd, pr, p, [0.0] * 4)),
+                           ("mass_matrix", (q, pr, p)), ("reactions", (q, qd, qdd, pr, p))):
+            assert rel_err(np.array(fn[name](*args)), np.array(fg[name](*args))) < TOL, name
 
 
 def test_report_agreement():

@@ -16,12 +16,13 @@ from .profiles import Constant, Cycloidal, FromCallable, Quintic, Sine, Table  #
 from .results import Result  # noqa: E402
 from .simulate import simulate  # noqa: E402
 from .spec import (  # noqa: E402
-    Backlash, Body, Controller, Coordinate, Friction, Link, Material, Offset, Payload, Section, Spec, Transmission,
+    Backlash, Body, Controller, Coordinate, Friction, Link, Material, Offset, Payload, Section, Spec, TipLoad,
+    Transmission,
 )
 
 __all__ = [
     "AppellError", "BuildError", "SpecError", "Model", "build", "simulate", "Result",
     "Spec", "Link", "Coordinate", "Offset", "Body", "Material", "Section", "Payload",
-    "Transmission", "Backlash", "Friction", "Controller",
+    "Transmission", "Backlash", "Friction", "Controller", "TipLoad",
     "Constant", "Cycloidal", "Quintic", "Sine", "Table", "FromCallable",
 ]
