@@ -403,8 +403,8 @@ RULES = [
     ("material without section", _set("link[1].section", None), "link[1].section", "section.area"),
     ("section without material", _set("link[1].material", None), "link[1].material", "material.density"),
     ("body and material both", _set("link[0].material", {"density": 1000.0}), "link[0].body", "give one"),
-    ("transmission not yet", _set("link[0].transmission", {"revolute": {"stiffness": 1.0}}),
-     "link[0].transmission", "not available yet"),
+    ("motor without inertia", _set("link[0].transmission", {"revolute": {"stiffness": 1.0}}),
+     "link[0].transmission.revolute.rotor_inertia", "needs inertia"),
 ]
 
 

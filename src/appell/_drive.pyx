@@ -248,7 +248,10 @@ cdef class Drive:
         self._inputs(t, sv, sv + 2 * nq)
         rc = self.rhs(t, sv, &self.pr[0], &self.p[0], &self.u[0], o)
         if rc:
-            raise FloatingPointError(f"mass matrix is not positive definite (pivot {rc}) at t={t}")
+            raise FloatingPointError(
+                f"mass matrix is not positive definite (pivot {rc}) at t={t}, largest |state| "
+                f"{np.max(np.abs(arr)):.3g}: the integration has most likely diverged; use a stiff "
+                "method (Radau, BDF, LSODA) or tighter tolerances")
         for k in range(self.nc):
             if self.zslot[k] >= 0:
                 self._profile(self.npr + nq + k, t, &self.out3[0])

@@ -537,18 +537,6 @@ class Sub:
         return INVALID if values is None else self.factory(**values)
 
 
-@dataclass(frozen=True)
-class NotYet:
-    """A key of the documented format whose feature is not implemented yet."""
-
-    feature: str
-    default: Any = OMIT
-
-    def read(self, problems: Problems, value: Any, path: str) -> Any:
-        problems.add(path, f"{self.feature} is not available yet in this version", "remove this key")
-        return OMIT
-
-
 _NONNEG = Number(lower=0.0)
 
 _OFFSET = {"xyz": Vector(3, _ZERO3), "rpy": Vector(3, _ZERO3), "constant": Boolean(False)}
