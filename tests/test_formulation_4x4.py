@@ -20,8 +20,7 @@ random direction), compared through ``EquationsOfMotion.lambdify()``:
 
 And one small 4x4 model compiled: the C equals the lambdified sympy.
 
-The flexible cases are slow because ``lambdify`` is (tens of seconds per
-formulation for a one-mode link).
+The whole module runs in about half a minute (most of it in ``lambdify``).
 """
 
 from __future__ import annotations
@@ -204,17 +203,14 @@ def test_massless_links_and_missing_payloads_agree_with_3x3():
     assert_agree(compare(sparse_spec(), seed=43))
 
 
-@pytest.mark.slow
 def test_euler_bernoulli_link_with_tail_and_hand_agrees_with_3x3():
     assert_agree(compare(eb_hand_spec(), seed=51, draws=2, states=3))
 
 
-@pytest.mark.slow
 def test_timoshenko_link_on_a_column_agrees_with_3x3():
     assert_agree(compare(tbt_spec(), seed=53, draws=2, states=3))
 
 
-@pytest.mark.slow
 def test_two_mode_euler_bernoulli_link_agrees_with_3x3():
     spec = appell.Spec.from_dict({"name": "ga4_eb2", "gravity": [0.0, 0.0, -9.81], "link": [flexible_link(modes=2)]})
     assert_agree(compare(spec, seed=55, draws=2, states=2))
