@@ -324,6 +324,8 @@ class GibbsAppell4x4:
                 terms.append(mm(self.J_T[i], mT(TddT)))
             if D_child is not None and not is_zero(D_child):
                 terms.append(mm(self.A_C[i + 1], D_child))
+            if m.tip_load is not None:  # the applied wrench, negated, at the tip frame
+                terms.append(wrench_D(m.tip_load, rotation(pos[i][1])))
             DT = name4(b, madd(*terms), f"{f.name}_DT{tag}") if terms else Z4
             DC = mm(AT, DT)
             g = {}

@@ -339,8 +339,10 @@ def test_tip_load_and_constant_offsets_agree():
     spec = chain_spec(["RP", "R", "P"], name="loaded")
     spec.links[2].tip_load = appell.TipLoad(force=(1.0, -2.0, 0.5), moment=(0.3, 0.0, -0.4))
     spec.links[1].offset = appell.Offset(xyz=(0.1, 0.0, 0.2), rpy=(math.pi / 2, 0.0, 0.0), constant=True)
+    from appell.codegen import gibbs_appell_4x4
+
     ga, ne = derive_both(spec)
-    fg, fn = lambdify(ga), lambdify(ne)
+    fg, fn, f4 = lambdify(ga), lambdify(ne), lambdify(gibbs_appell_4x4.derive(spec))
     p = [default_params(spec)[n] for n in ga.param_names]
     rng = np.random.default_rng(5)
     for _ in range(3):
@@ -348,6 +350,8 @@ def test_tip_load_and_constant_offsets_agree():
         for name, args in (("inverse_dynamics", (q, qd, qdd, pr, p)), ("forcing", (q, qd, pr, p, [0.0] * 4)),
                            ("mass_matrix", (q, pr, p)), ("reactions", (q, qd, qdd, pr, p))):
             assert rel_err(np.array(fn[name](*args)), np.array(fg[name](*args))) < TOL, name
+            if name != "reactions":  # the 4x4 formulation does not give them
+                assert rel_err(np.array(f4[name](*args)), np.array(fg[name](*args))) < TOL, name
 
 
 def test_report_agreement():
