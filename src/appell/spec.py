@@ -202,7 +202,8 @@ class Transmission:
     coordinate ``<link>.q_motor`` / ``<link>.eta_motor`` (the motor angle divided by n),
     the transmission passes ``K f(delta) + damping * delta_dot`` with
     ``delta = q_motor - q`` and ``f`` the ``backlash`` dead zone (identity without one),
-    and the joint's input acts on the motor. ``motor_initial`` and ``motor_initial_rate``
+    and the joint's input acts on the motor. The damper acts across the backlash gap
+    too (the law of seed 001). ``motor_initial`` and ``motor_initial_rate``
     default to the joint's (an unloaded start).
     """
 
