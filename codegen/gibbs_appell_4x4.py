@@ -74,6 +74,7 @@ from .builder import Builder
 from .chain import build_chain
 from .eom import EquationsOfMotion
 from .links import RigidLink, link_model
+from .recursion import is_free
 from .symbols import Symbols
 from .vectors import IDENTITY, ZERO, ZERO3, scale
 
@@ -261,7 +262,7 @@ class GibbsAppell4x4:
             AdT, AddT = self.Ad_T[i], (self.Add0_T if bias else self.Add_T)[i]
             TddC = mm(Tdd, AC)
             if f.q != 0:
-                qdd = ZERO if (bias and _is_free(f, "q")) else f.qdd
+                qdd = ZERO if (bias and is_free(f, "q")) else f.qdd
                 TddC = madd(TddC, mscale(2 * f.qd, mm(P, Q_REV)),
                             mm(TC, madd(mscale(qdd, Q_REV), mscale(f.qd**2, Q_REV2))))
             TddC = name4(b, TddC, f"{f.name}_TddC{tag}")
@@ -455,10 +456,6 @@ class GibbsAppell4x4:
             points=points,
             seconds=time.perf_counter() - t0,
         )
-
-
-def _is_free(frame, kind):
-    return any(c.info.kind == kind and c.info.is_free for c in frame.coordinates)
 
 
 def derive(spec) -> EquationsOfMotion:

@@ -87,6 +87,7 @@ import sympy as sp
 
 from appell.layout import Layout
 
+from . import recursion
 from .builder import Builder
 from .chain import build_chain
 from .eom import EquationsOfMotion
@@ -95,29 +96,21 @@ from .fields import cross as fcross
 from .fields import dot as fdot
 from .links import RigidLink, link_model
 from .spatial import SpatialInertia, Wrench
+from .recursion import SCREW_Q, tip_rows
 from .symbols import Symbols
 from .vectors import (
     E_X,
-    E_Z,
     IDENTITY,
     ZERO,
     ZERO3,
     add,
     cross,
     dot,
-    matmul,
     matTvec,
     matvec,
     scale,
     sym_matrix,
 )
-
-SCREW_Q = (ZERO3, E_Z)  # the revolute coordinate's motion screw at its collar, collar frame
-
-
-def _rows(model):
-    return model.tip_R if model.tip_R is not None else IDENTITY
-
 
 # -- rigid bodies: Newton and Euler -----------------------------------------------------
 
@@ -172,40 +165,12 @@ class NewtonEuler:
         self.links = [link_model(link, self.layout, self.s, self.b, f) for link, f in zip(spec.links, self.frames)]
         self.gravity = tuple(self.s.p[k] for k in ("gravity_x", "gravity_y", "gravity_z"))
 
-    # -- forward recursion: velocities ---------------------------------------------------
+    # -- forward recursion (shared with Gibbs–Appell) ------------------------------------
     def velocities(self):
-        """Per link ``(w_parent, w_C, v_C, w_T, v_T)``, each in its own frame (collar or tip)."""
-        b, out = self.b, []
-        wT, vT = ZERO3, ZERO3
-        for f, m in zip(self.frames, self.links):
-            wp = matTvec(f.R, wT)
-            wC = b.vec(add(wp, scale(f.qd, E_Z)), f"{f.name}_ne_w")
-            vC = b.vec(matTvec(f.R, add(vT, cross(wT, f.d))), f"{f.name}_ne_v")
-            RT, p = _rows(m), m.tip_p()
-            wT = b.vec(matTvec(RT, add(wC, m.tip_w_rel())), f"{f.name}_ne_wT")
-            vT = b.vec(matTvec(RT, add(vC, cross(wC, p), m.tip_dp())), f"{f.name}_ne_vT")
-            out.append((wp, wC, vC, wT, vT))
-        return out
+        return recursion.velocities(self.frames, self.links, self.b)
 
-    # -- forward recursion: accelerations --------------------------------------------------
     def accelerations(self, vel, bias: bool):
-        """Per link collar ``(alpha, a)`` and tip ``(alpha, a)``; the base accelerates at ``-g``.
-
-        ``bias``: the free coordinates' accelerations are zero.
-        """
-        b, out, tag = self.b, [], "0" if bias else ""
-        alT, aT, wT = ZERO3, scale(-1, self.gravity), ZERO3
-        for f, m, (wp, wC, _, wT_next, _) in zip(self.frames, self.links, vel):
-            qdd = ZERO if (bias and _is_free(f, "q")) else f.qdd
-            alC = b.vec(add(matTvec(f.R, alT), scale(qdd, E_Z), cross(wp, scale(f.qd, E_Z))), f"{f.name}_ne_al{tag}")
-            aC = b.vec(matTvec(f.R, add(aT, cross(alT, f.d), cross(wT, cross(wT, f.d)))), f"{f.name}_ne_a{tag}")
-            RT, p, w_rel = _rows(m), m.tip_p(), m.tip_w_rel()
-            alT = b.vec(matTvec(RT, add(alC, m.tip_dw(bias), cross(wC, w_rel))), f"{f.name}_ne_alT{tag}")
-            aT = add(aC, cross(alC, p), cross(wC, cross(wC, p)), scale(2, cross(wC, m.tip_dp())), m.tip_ddp(bias))
-            aT = b.vec(matTvec(RT, aT), f"{f.name}_ne_aT{tag}")
-            wT = wT_next
-            out.append((alC, aC, alT, aT))
-        return out
+        return recursion.accelerations(self.frames, self.links, self.b, self.gravity, vel, bias)
 
     # -- one link's own inertial forces ------------------------------------------------------
     def own_wrench(self, m, aC, alC, wC, rel, tag):
@@ -290,7 +255,7 @@ class NewtonEuler:
                 WT = WT + W_child.to_parent(child.R, child.d)
             WT = WT.named(b, f"{f.name}_ne_WT{tag}")
             own, g = self.own_wrench(m, aC, alC, wC, rel, tag)
-            WC = (own + WT.to_parent(_rows(m), m.tip_p())).named(b, f"{f.name}_ne_WC{tag}")
+            WC = (own + WT.to_parent(tip_rows(m), m.tip_p())).named(b, f"{f.name}_ne_WC{tag}")
             self.reactions[f.index] = WC  # what the parent exerts on link i and all outboard (gravity included)
             for c in f.coordinates:
                 if c.info.kind == "q":
@@ -304,16 +269,6 @@ class NewtonEuler:
     # -- mass matrix ---------------------------------------------------------------------------
     def mass_matrix(self):
         return self._composite_mass_matrix() if self.mass_method == "composite" else self._unit_mass_matrix()
-
-    def _index(self):
-        free = [(f.index, c) for f in self.frames for c in f.coordinates if c.info.is_free]
-        index = {n: k for k, n in enumerate(self.layout.q_names)}  # motor rows stay zero (joint layer)
-        return free, index
-
-    def _put(self, M, index, k_name, l_name, expr):
-        k, l = index.get(k_name), index.get(l_name)
-        if k is not None and l is not None:
-            M[k][l] = M[l][k] = self.b.let(expr, f"ne_M{min(k, l)}_{max(k, l)}")
 
     def own_inertia(self, m):
         """``(SpatialInertia at the collar, {name: coupling wrench}, {(k, l): h_kl})`` of a link's own mass."""
@@ -339,70 +294,17 @@ class NewtonEuler:
         return I
 
     def _composite_mass_matrix(self):
-        b = self.b
-        n_links = len(self.frames)
         own = [self.own_inertia(m) for m in self.links]
-        IC, IT = [None] * n_links, [None] * n_links
-        child_IC = None
-        for i in reversed(range(n_links)):
-            f, m = self.frames[i], self.links[i]
-            It = self._payload_inertia(m)
-            if child_IC is not None and not child_IC.is_zero:
-                It = It + child_IC.to_parent(self.frames[i + 1].R, self.frames[i + 1].d)
-            IT[i] = It.named(b, f"{f.name}_ne_IT") if not It.is_zero else It
-            Ic = own[i][0] + (IT[i].to_parent(_rows(m), m.tip_p()) if not IT[i].is_zero else SpatialInertia.zero())
-            IC[i] = Ic.named(b, f"{f.name}_ne_IC") if not Ic.is_zero else Ic
-            child_IC = IC[i]
-        free, index = self._index()
-        n = len(index)
-        M = [[ZERO] * n for _ in range(n)]
-        first = free[0][0] if free else 0
-        for i, c in free:
-            f, m = self.frames[i], self.links[i]
-            name = c.info.name
-            if c.info.kind == "q":
-                FC = IC[i].apply(*SCREW_Q).named(b, f"{name}_ne_F")
-                self._put(M, index, name, name, FC.n[2])
-            else:
-                sv, sw = m.tip_screw(name)
-                FT = (IT[i].apply(sv, sw) if not IT[i].is_zero else Wrench.zero()).named(b, f"{name}_ne_FT")
-                _, coupling, block = own[i]
-                for ck in f.coordinates:
-                    if ck.info.kind == "q" or index.get(ck.info.name, n) > index[name]:
-                        continue
-                    kv, kw = m.tip_screw(ck.info.name)
-                    h = block.get((ck.info.name, name), block.get((name, ck.info.name), ZERO))
-                    self._put(M, index, ck.info.name, name, h + FT.power(kv, kw))
-                FC = (coupling.get(name, Wrench.zero()) + FT.to_parent(_rows(m), m.tip_p())).named(b, f"{name}_ne_F")
-                if f.coordinates[0].info.kind == "q":
-                    self._put(M, index, f.coordinates[0].info.name, name, FC.n[2])
-            self._project_inwards(M, index, name, FC, i, first)
-        return M
-
-    def _project_inwards(self, M, index, name, FC, i, first):
-        """Carry a column's collar wrench of link ``i`` to the base, projecting on the inboard screws."""
-        b = self.b
-        for j in range(i - 1, first - 1, -1):
-            fj, mj = self.frames[j], self.links[j]
-            FT = FC.to_parent(self.frames[j + 1].R, self.frames[j + 1].d).named(b, f"{name}_ne_FT{j}")
-            for ck in fj.coordinates:
-                if ck.info.kind != "q":
-                    kv, kw = mj.tip_screw(ck.info.name)
-                    self._put(M, index, ck.info.name, name, FT.power(kv, kw))
-            FC = FT.to_parent(_rows(mj), mj.tip_p()).named(b, f"{name}_ne_F{j}")
-            if fj.coordinates and fj.coordinates[0].info.kind == "q":
-                self._put(M, index, fj.coordinates[0].info.name, name, FC.n[2])
+        payloads = [self._payload_inertia(m) for m in self.links]
+        return recursion.composite_mass_matrix(self.frames, self.links, self.layout, self.b, own, payloads)
 
     def _unit_mass_matrix(self):
         """Column ``k``: inverse dynamics at zero velocity and gravity with ``q_ddot = e_k``."""
         b = self.b
-        free, index = self._index()
-        n = len(index)
-        M = [[ZERO] * n for _ in range(n)]
-        first = free[0][0] if free else 0
-        for i, c in free:
+        mm = recursion.MassMatrix(self.frames, self.layout, b)
+        for i, c in mm.free:
             name = c.info.name
-            tag = f"_u{index[name]}"
+            tag = f"_u{mm.index[name]}"
             # forward: zero inboard of link i; the unit acceleration enters at link i
             acc = {}
             alT = aT = None
@@ -415,7 +317,7 @@ class NewtonEuler:
                     alC = b.vec(matTvec(f.R, alT), f"{f.name}_ne_al{tag}")
                     aC = b.vec(matTvec(f.R, add(aT, cross(alT, f.d))), f"{f.name}_ne_a{tag}")
                 sv, sw = m.tip_screw(name) if (j == i and c.info.kind != "q") else (ZERO3, ZERO3)
-                RT = _rows(m)
+                RT = tip_rows(m)
                 alT = b.vec(add(matTvec(RT, alC), sw), f"{f.name}_ne_alT{tag}")
                 aT = b.vec(add(matTvec(RT, add(aC, cross(alC, m.tip_p()))), sv), f"{f.name}_ne_aT{tag}")
                 acc[j] = (alC, aC, alT, aT)
@@ -429,33 +331,23 @@ class NewtonEuler:
                     WT = WT + W_child.to_parent(child.R, child.d)
                 WT = WT.named(b, f"{f.name}_ne_WT{tag}")
                 own, g = self.own_wrench(m, aC, alC, ZERO3, ("unit", name), tag)
-                WC = (own + WT.to_parent(_rows(m), m.tip_p())).named(b, f"{f.name}_ne_WC{tag}")
+                WC = (own + WT.to_parent(tip_rows(m), m.tip_p())).named(b, f"{f.name}_ne_WC{tag}")
                 W_child, child = WC, f
             f, m = self.frames[i], self.links[i]
             for ck in f.coordinates:
-                if index.get(ck.info.name, n) > index[name]:
+                if not mm.before(ck.info.name, name):
                     continue
                 if ck.info.kind == "q":
-                    self._put(M, index, ck.info.name, name, WC.n[2])
+                    mm.put(ck.info.name, name, WC.n[2])
                 else:
                     v, w = m.tip_screw(ck.info.name)
-                    self._put(M, index, ck.info.name, name, g.get(ck.info.name, ZERO) + WT.power(v, w))
-            self._project_inwards(M, index, name, WC, i, first)
-        return M
+                    mm.put(ck.info.name, name, g.get(ck.info.name, ZERO) + WT.power(v, w))
+            mm.project_inwards(self.frames, self.links, name, WC, i)
+        return mm.M
 
     # -- positions, energies, points -------------------------------------------------------------
     def positions(self):
-        """Base-frame rotation and origin of every collar and tip frame."""
-        b, out = self.b, []
-        R0, o0 = IDENTITY, ZERO3
-        for f, m in zip(self.frames, self.links):
-            oC = b.vec(add(o0, matvec(R0, f.d)), f"{f.name}_ne_collar")
-            RC = b.mat(matmul(R0, f.R), f"{f.name}_ne_R0")
-            oT = b.vec(add(oC, matvec(RC, m.tip_p())), f"{f.name}_ne_tip")
-            RT = RC if m.tip_R is None else b.mat(matmul(RC, m.tip_R), f"{f.name}_ne_RT0")
-            out.append((RC, oC, RT, oT))
-            R0, o0 = RT, oT
-        return out
+        return recursion.positions(self.frames, self.links, self.b)
 
     def energies(self, vel, pos):
         T, V = ZERO, ZERO
@@ -514,10 +406,6 @@ class NewtonEuler:
         )
 
 
-
-
-def _is_free(frame, kind):
-    return any(c.info.kind == kind and c.info.is_free for c in frame.coordinates)
 
 
 def derive(spec, mass_matrix: str = "composite") -> EquationsOfMotion:
