@@ -4,7 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import time
+
 import sympy as sp
+
+ZERO = sp.Integer(0)
 
 
 @dataclass
@@ -39,6 +43,31 @@ class EquationsOfMotion:
     reactions: list = field(default_factory=list)  # 6 per link: force, moment at the collar, collar frame
     seconds: float = 0.0
     notes: dict = field(default_factory=dict)
+
+    @classmethod
+    def assemble(cls, formulation, layout, symbols, builder, links, *, mass_matrix, inertial, inertial_bias,
+                 origins, kinetic_energy, potential_energy, reactions=(), started=None, notes=None):
+        """The equations from a formulation's pieces, the same way for every formulation.
+
+        ``inertial`` / ``inertial_bias``: ``dS/dq_ddot`` (inertia minus gravity) of every coordinate
+        by name, with the actual accelerations / with the free ones zero; the links'
+        elastic and damping forces are added here; ``origins``: base-frame collar and tip
+        origins per link.
+        """
+        Q = {}
+        for m in links:
+            Q.update(m.generalized_forces())
+        forcing = [u - inertial_bias.get(n, ZERO) + Q.get(n, ZERO) for u, n in zip(symbols.u, layout.q_names)]
+        inverse = [inertial.get(n, ZERO) - Q.get(n, ZERO) for n in layout.effort_names]
+        points = [e for oC, oT in origins for e in (*oC, *oT)]
+        for m in links:
+            points += list(m.deflections().values())
+        return cls(
+            formulation=formulation, layout=layout, symbols=symbols, defs=builder.defs, mass_matrix=mass_matrix,
+            forcing=forcing, inverse_dynamics=inverse, kinetic_energy=kinetic_energy,
+            potential_energy=potential_energy, points=points, reactions=list(reactions),
+            seconds=0.0 if started is None else time.perf_counter() - started, notes=dict(notes or {}),
+        )
 
     @property
     def param_names(self):

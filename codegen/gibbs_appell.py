@@ -115,39 +115,16 @@ class GibbsAppell:
 
     def derive(self) -> EquationsOfMotion:
         t0 = time.perf_counter()
-        layout, s = self.layout, self.s
         vel = self.velocities()
         tau = self.generalized_forces(vel, self.accelerations(vel, False), False)
         reactions = [e for W in self.reactions for e in (*W.f, *W.n)]
         bias = self.generalized_forces(vel, self.accelerations(vel, True), True)
-        Q = {}
-        for m in self.links:
-            Q.update(m.generalized_forces())
-        M = self.mass_matrix()
-        forcing = [u - bias.get(n, ZERO) + Q.get(n, ZERO) for u, n in zip(s.u, layout.q_names)]
-        inverse = [tau.get(n, ZERO) - Q.get(n, ZERO) for n in layout.effort_names]
         pos = self.positions()
         T, V = self.energies(vel, pos)
-        points = []
-        for RC, oC, RT, oT in pos:
-            points += [*oC, *oT]
-        deflections = []
-        for m in self.links:
-            deflections += list(m.deflections().values())
-        return EquationsOfMotion(
-            formulation=self.formulation,
-            layout=layout,
-            symbols=s,
-            defs=self.b.defs,
-            mass_matrix=M,
-            forcing=forcing,
-            inverse_dynamics=inverse,
-            kinetic_energy=T,
-            potential_energy=V,
-            points=points + deflections,
-            reactions=reactions,
-            seconds=time.perf_counter() - t0,
-        )
+        return EquationsOfMotion.assemble(
+            self.formulation, self.layout, self.s, self.b, self.links, mass_matrix=self.mass_matrix(),
+            inertial=tau, inertial_bias=bias, origins=[(oC, oT) for _, oC, _, oT in pos],
+            kinetic_energy=T, potential_energy=V, reactions=reactions, started=t0)
 
 
 def derive(spec) -> EquationsOfMotion:

@@ -424,38 +424,17 @@ class GibbsAppell4x4:
 
     def derive(self) -> EquationsOfMotion:
         t0 = time.perf_counter()
-        layout, s = self.layout, self.s
         pos = self.placements()
         vel = self.velocities(pos)
         fvel = self.flexible_motion(pos, vel)
         Y = self.partials(pos)
         tau = self.generalized_forces(pos, fvel, self.accelerations(pos, vel, False), Y, False)
         bias = self.generalized_forces(pos, fvel, self.accelerations(pos, vel, True), Y, True)
-        Q = {}
-        for m in self.links:
-            Q.update(m.generalized_forces())
-        M = self.mass_matrix(pos, Y)
-        forcing = [u - bias.get(n, ZERO) + Q.get(n, ZERO) for u, n in zip(s.u, layout.q_names)]
-        inverse = [tau.get(n, ZERO) - Q.get(n, ZERO) for n in layout.effort_names]
         T, V = self.energies(pos, vel, fvel)
-        points = []
-        for TC, TT in pos:
-            points += [*translation(TC), *translation(TT)]
-        for m in self.links:
-            points += list(m.deflections().values())
-        return EquationsOfMotion(
-            formulation=self.formulation,
-            layout=layout,
-            symbols=s,
-            defs=self.b.defs,
-            mass_matrix=M,
-            forcing=forcing,
-            inverse_dynamics=inverse,
-            kinetic_energy=T,
-            potential_energy=V,
-            points=points,
-            seconds=time.perf_counter() - t0,
-        )
+        return EquationsOfMotion.assemble(
+            self.formulation, self.layout, self.s, self.b, self.links, mass_matrix=self.mass_matrix(pos, Y),
+            inertial=tau, inertial_bias=bias, origins=[(translation(TC), translation(TT)) for TC, TT in pos],
+            kinetic_energy=T, potential_energy=V, started=t0)
 
 
 def derive(spec) -> EquationsOfMotion:
