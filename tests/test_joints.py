@@ -323,9 +323,10 @@ def test_computed_torque_tracks_a_quintic_to_round_off(build_model):
     assert rel_err(result.inputs(), result.efforts()) < 1e-8
 
 
-def test_pid_on_the_motor_brings_a_flexible_arm_to_its_setpoint(build_model):
-    """A two-link arm, link 2 an Euler-Bernoulli beam, both joints through flexible transmissions,
-    PID measured on the motors: the joints settle at the setpoints and the beam at rest."""
+def test_pd_and_pid_on_the_motors_bring_a_flexible_arm_to_its_setpoint(build_model):
+    """A two-link arm in the horizontal plane, link 2 an Euler-Bernoulli beam, both joints through
+    flexible transmissions, PD (joint 1) and PID (joint 2) measured on the motors: the joints
+    settle at the setpoints and the beam at rest."""
     tr = {"stiffness": 400.0, "damping": 0.5, "rotor_inertia": 2e-4, "gear_ratio": 30.0}
     links = [
         {"name": "a", "joint": "R", "length": 0.3, "body": _body(1.0, 0.02, (0.15, 0.0, 0.0)),
@@ -337,7 +338,8 @@ def test_pid_on_the_motor_brings_a_flexible_arm_to_its_setpoint(build_model):
          "payload": {"mass": 0.2}, "transmission": {"revolute": tr}},
     ]
     setpoints = {"a.q": 0.8, "b.q": -0.6}
-    controllers = [{"coordinate": n, "law": "pid", "kp": 60.0, "ki": 20.0, "kd": 6.0, "measure": "motor",
+    laws = {"a.q": ("pd", 0.0), "b.q": ("pid", 20.0)}
+    controllers = [{"coordinate": n, "law": laws[n][0], "kp": 60.0, "ki": laws[n][1], "kd": 6.0, "measure": "motor",
                     "reference": {"profile": "quintic", "start": 0.0, "travel": r, "duration": 1.0}}
                    for n, r in setpoints.items()]
     model = build_model(_spec(links, "pid_flex", gravity=(0.0, 0.0, -9.81), controllers=controllers))
@@ -346,7 +348,7 @@ def test_pid_on_the_motor_brings_a_flexible_arm_to_its_setpoint(build_model):
         assert abs(result[name][-1] - r) < 1e-3, name
         assert abs(result[name + "_motor"][-1] - result[name][-1]) < 1e-3  # the horizontal plane: no load
     assert abs(result.points()["b.tip_v"][-1]) < 1e-5
-    assert result.z.shape == (len(result.t), 2)
+    assert result.z.shape == (len(result.t), 1)  # one PID integral
 
 
 # --------------------------------------------------------------------------
