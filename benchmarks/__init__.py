@@ -1,13 +1,20 @@
-"""Benchmarks of appell, as code (asv-style classes; see ``bench_core`` and ``bench_flexible``).
+"""Benchmarks of appell: formulations side by side, against Pinocchio, PyDy and OpenSYMORO.
 
-Run everything from the repository root and write ``results.json`` and
-``benchmark.md``::
+Run everything from the repository root and write ``results.json``,
+``benchmark.md`` and the plots ``ops_vs_N.png``, ``us_vs_N.png`` and
+``build_time.png``::
 
-    python -m benchmarks [--suite core|flexible|all] [--quick] [--sizes N ...] [--out DIR]
+    python -m benchmarks [--quick] [--suite rigid pydy flexible rx90 korayem] [--formulation ...]
+                         [--sizes N ...] [--jobs 2] --out DIR
 
-Suites: ``core``, rigid spatial revolute chains (N = 1, 2, 4, 6, 8, 12)
-against Pinocchio and sympy lambdify; ``flexible``, spatial chains of flexible
-RP links (Euler–Bernoulli and Timoshenko, N = 1 to 6) and the Fig. 2 model of
-the examples. ``--quick`` (core N = 1 and 2, flexible Euler–Bernoulli N = 1,
-few loops) is what the test suite runs so the benchmark cannot rot.
+Suites (see :mod:`benchmarks.runner`): ``rigid``, spatial revolute chains
+N = 1 to 8 by every formulation against Pinocchio's ``aba`` and ``rnea``;
+``pydy``, PyDy's Kane derivation and Cython rhs of the same chains;
+``flexible``, chains of Euler–Bernoulli RP links and the Fig. 2 model;
+``rx90``, the Stäubli RX-90's inverse dynamics against OpenSYMORO's op count;
+``korayem``, the variants of the two-link example of issue 4. Each model is
+one job (:mod:`benchmarks.jobs`), run two at a time. ``--quick`` (tiny sizes,
+few loops, under a minute) is what the test suite runs so the benchmark cannot
+rot. The asv-style classes of :mod:`benchmarks.bench_core` and
+:mod:`benchmarks.bench_flexible` time the Gibbs–Appell models for asv.
 """

@@ -64,6 +64,12 @@ def scratch_root() -> Path:
     return _scratch_root
 
 
+def cleanup_fixtures() -> None:
+    """Forget the memoised fixtures (their models), keeping the scratch caches."""
+    for cache in FIXTURE_CACHES:
+        cache.clear()
+
+
 def cleanup() -> None:
     """Remove the fresh caches made by this process (the loaded extensions keep working) and forget the fixtures."""
     global _scratch_root
@@ -105,44 +111,77 @@ def forget_shape_caches() -> None:
                 member.cache_clear()
 
 
+def count_parts(eom, name: str, parts=("mass_matrix", "forcing")) -> dict:
+    """Op counts of the mass matrix and/or the forcing alone, each with its own CSE.
+
+    The C computes them together (``rhs_terms``), so ``generate_sources`` does not
+    count them apart; this emits only the asked-for parts (not the whole model
+    again, as ``emit(..., count_parts=True)`` does), with the emitter's own
+    :func:`~appell.codegen.emit.emit_function` and printer.
+    """
+    from appell.codegen.emit import emit_function, functions, input_names
+    from appell.codegen.printer import CPrinter
+
+    printer = CPrinter(input_names(eom))
+    out = {}
+    for fn in functions(eom, name, True):
+        part = fn.name[len(name) + 1:]
+        if part in parts:
+            ops = emit_function(eom, fn, printer).ops
+            out[part] = {k: int(ops.get(k, 0)) for k in OP_KINDS}
+            out[part]["total"] = total_ops(out[part])
+    return out
+
+
 class TimedBuild:
     """One spec derived, emitted and compiled into a fresh empty cache, each stage timed.
 
     The shared core of the fixtures (:class:`ChainFixture`,
-    :class:`benchmarks.bench_flexible.FlexibleFixture`). Attributes:
+    :class:`benchmarks.bench_flexible.FlexibleFixture`) and of the runner's jobs
+    (:mod:`benchmarks.jobs`). Attributes:
     ``derive_seconds`` and ``emit_seconds`` as ``generate_sources`` reports them,
     ``compile_seconds`` of ``compile_module`` into a new ``APPELL_CACHE`` (a cache
     hit raises, so a real build is always timed), ``build_seconds`` their sum;
-    ``ops[function]`` the add/mul/div/call counts and their ``total`` for
-    :data:`OPS_FUNCTIONS`, counted outside the timed emission (``count_seconds``);
-    ``eom``, ``module``, ``model`` (an :class:`appell.models.Model`, whose
-    construction from cold shape caches takes ``model_seconds``, not part of
-    ``build_seconds``) and ``nq``.
+    ``ops[function]`` the add/mul/div/call counts and their ``total`` of
+    ``inverse_dynamics`` and ``rhs`` (Cholesky included) and of the ``parts``
+    (``mass_matrix``, ``forcing``) counted apart, outside the timed emission
+    (``count_seconds``); ``eom``, ``module``, ``model`` (an
+    :class:`appell.models.Model`, whose construction from cold shape caches
+    takes ``model_seconds``, not part of ``build_seconds``) and ``nq``.
 
-    ``tag`` names the fresh cache directory; ``progress`` is an optional callable
-    given one line per stage.
+    ``formulation`` is passed to ``generate_sources``; with ``compile=False``
+    only derivation, emission and counting run (``compile_seconds``,
+    ``build_seconds``, ``module``, ``model``, ``model_seconds`` are None and
+    ``nq`` comes from the layout). ``tag`` names the fresh cache directory;
+    ``progress`` is an optional callable given one line per stage.
     """
 
-    def __init__(self, spec, tag: str, progress=None):
+    def __init__(self, spec, tag: str, progress=None, formulation: str = "gibbs-appell", compile: bool = True,
+                 parts=("mass_matrix", "forcing")):
         from appell.extensions import compile_module
+        from appell.layout import Layout
         from appell.models import Model, generate_sources, module_name
 
         say = progress or (lambda msg: None)
-        files, info = generate_sources(spec, progress=progress)
+        self.formulation = formulation
+        files, info = generate_sources(spec, formulation, progress=progress)
         self.derive_seconds = float(info["derive_seconds"])
         self.emit_seconds = float(info["emit_seconds"])
         self.eom = info["eom"]
-        name = module_name(spec)
-        # M and f are emitted together (rhs_terms); count each alone, outside the timed emission
-        from appell.codegen.emit import emit
-
-        say("counting the ops of mass_matrix and forcing apart (untimed) ...")
+        name = module_name(spec, formulation)
+        self.ops = {}
+        for fn in ("inverse_dynamics", "rhs"):
+            self.ops[fn] = {k: int(info["ops"][fn].get(k, 0)) for k in OP_KINDS}
+            self.ops[fn]["total"] = total_ops(self.ops[fn])
+        say(f"counting the ops of {' and '.join(parts)} apart (untimed) ...")
         start = time.perf_counter()
-        _, parts = emit(self.eom, name, count_parts=True)
+        self.ops.update(count_parts(self.eom, name, parts))
         self.count_seconds = time.perf_counter() - start
-        self.ops = {fn: {k: int(parts["ops"][fn].get(k, 0)) for k in OP_KINDS} for fn in OPS_FUNCTIONS}
-        for o in self.ops.values():
-            o["total"] = total_ops(o)
+        self.c_bytes = len(files[f"{name}.c"])
+        self.compile_seconds = self.build_seconds = self.module = self.model = self.model_seconds = None
+        if not compile:
+            self.nq = Layout(spec).nq
+            return
 
         with fresh_cache(tag) as cache:
             say(f"compiling {name} into a fresh cache ...")
@@ -159,7 +198,7 @@ class TimedBuild:
         say("making the Model (default parameters, shape integrals) ...")
         forget_shape_caches()
         start = time.perf_counter()
-        self.model = Model(module, spec)
+        self.model = Model(module, spec, formulation)
         self.model_seconds = time.perf_counter() - start
         self.nq = len(self.model.q_names)
 

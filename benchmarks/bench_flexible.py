@@ -67,15 +67,18 @@ class FlexibleFixture:
             cls._cache[key] = cls(yuksel_fig2(), "fig2", FIG2_TIME, np.random.default_rng([SEED, 2, 1]), progress)
         return cls._cache[key]
 
-    def __init__(self, spec, tag: str, t: float, rng: np.random.Generator, progress=None):
-        """Build ``spec`` (fresh cache directory named after ``tag``) and draw its state from ``rng``;
+    def __init__(self, spec, tag: str, t: float, rng: np.random.Generator, progress=None,
+                 formulation: str = "gibbs-appell", parts=("mass_matrix", "forcing")):
+        """Build ``spec`` by ``formulation`` (fresh cache directory named after ``tag``; ``parts`` counted
+        apart, see :class:`~benchmarks.bench_core.TimedBuild`) and draw its state from ``rng``;
         ``t`` (s) is the time of every evaluation."""
         self.spec = spec
-        built = TimedBuild(spec, tag, progress)
+        built = TimedBuild(spec, tag, progress, formulation, parts=parts)
         self.derive_seconds, self.emit_seconds = built.derive_seconds, built.emit_seconds
         self.compile_seconds, self.build_seconds = built.compile_seconds, built.build_seconds
         self.count_seconds, self.model_seconds = built.count_seconds, built.model_seconds
         self.ops, self.model, self.module, self.nq = built.ops, built.model, built.module, built.nq
+        self.c_bytes = built.c_bytes
         del built  # the sympy equations of a long chain are large; nothing below needs them
 
         model = self.model
@@ -88,12 +91,13 @@ class FlexibleFixture:
         self.checks = self._check()
 
     def _check(self) -> dict:
-        """Consistency of the timed code at the benchmark state (see the module docstring)."""
-        m, t, x, nq = self.model, self.t, self.x, self.nq
-        qdd = m.rhs(t, x)[nq:]
-        M = m.mass_matrix(t, x)
-        f = m.forcing(t, x)
-        tau = m.inverse_dynamics(t, x[:nq], x[nq:], qdd)[:nq]
+        """Consistency of the timed code at the benchmark state (see the module docstring), with no inputs."""
+        c, t, x, nq, p, pr = self.module, self.t, self.x, self.nq, self.p, self.c_pr
+        u = np.zeros(nq)
+        qdd = np.asarray(c.rhs(t, x, pr, p, u))[nq:]
+        M = np.asarray(c.mass_matrix(t, x, pr, p)).reshape(nq, nq)
+        f = np.asarray(c.forcing(t, x, pr, p, u))
+        tau = np.asarray(c.inverse_dynamics(t, x, qdd, pr, p))[:nq]
         scale = max(float(np.abs(f).max()), float(np.abs(M @ qdd).max()), 1e-300)
         return {
             "rhs_finite": bool(np.all(np.isfinite(qdd))),
