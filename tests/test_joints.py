@@ -436,3 +436,13 @@ def test_reactions_carry_the_joint_efforts(build_model):
         w = model.reactions(0.0, x, qdd, p)
         assert rel_err(w["l0"][5], tau["l0.q"]) < 1e-12 and rel_err(w["l1"][5], tau["l1.q"]) < 1e-12
         assert rel_err(w["l0"][0], tau["l0.eta"]) < 1e-12 and rel_err(w["l2"][0], tau["l2.eta"]) < 1e-12
+
+
+def test_efforts_of_a_python_input_callable_are_its_inputs(build_model):
+    """With u(t, x) from Python the result still knows what acted: efforts equal the inputs."""
+    model = build_model(rigid_arm([]))
+    law = lambda t, x: -20.0 * x[:3] - 2.0 * x[3:]  # noqa: E731 - a PD law written in Python
+    result = appell.simulate(model, (0.0, 0.5), inputs=law, rtol=1e-10, atol=1e-12, samples=11)
+    assert result.drive is None
+    assert rel_err(result.efforts(), result.inputs()) < 1e-8
+    assert rel_err(result.inputs()[3], law(result.t[3], result.x[3])) < 1e-15

@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import AppellError
 
 
 class Result:
@@ -19,9 +18,10 @@ class Result:
     the trajectory.
     """
 
-    def __init__(self, model, t, x, p, stats=None, drive=None, z=None):
+    def __init__(self, model, t, x, p, stats=None, drive=None, z=None, u=None):
         self.model = model
-        self.drive = drive  # the C drive that made it (None for a Python input callable)
+        self.drive = drive  # the C drive that made it (None for a Python input callable u(t, x))
+        self._u = u
         self.z = np.zeros((len(t), 0)) if z is None else np.asarray(z, dtype=float)  # PID integrals
         self.t = np.asarray(t, dtype=float)
         self.x = np.ascontiguousarray(x, dtype=float)
@@ -84,13 +84,22 @@ class Result:
     def _state(self, k):
         return np.concatenate([self.x[k], self.z[k]])
 
+    def _qdd(self, k):
+        """The free coordinates' accelerations at sample ``k``, as the simulation had them."""
+        t, x, nq = self.t[k], self.x[k], len(self.model.q_names)
+        if self.drive is not None:
+            return self.drive(t, self._state(k))[nq : 2 * nq]
+        return self.model.rhs(t, x, self.p, None if self._u is None else self._u(t, x))[nq:]
+
     def inputs(self):
         """Actuator efforts per sample over ``model.q_names``: input profiles plus controller output
         (N m or N), as the drive applied them; zero where nothing acts."""
         if "inputs" not in self._cache:
             if self.drive is None:
-                raise AppellError("inputs: this result was driven by a Python callable; evaluate it yourself")
-            self._cache["inputs"] = np.array([self.drive.inputs(t, self._state(k))[1] for k, t in enumerate(self.t)])
+                rows = [self._u(t, x) for t, x in zip(self.t, self.x)]
+            else:
+                rows = [self.drive.inputs(t, self._state(k))[1] for k, t in enumerate(self.t)]
+            self._cache["inputs"] = np.array(rows, dtype=float)
         return self._cache["inputs"]
 
     def joint_forces(self):
@@ -103,12 +112,11 @@ class Result:
         """Dict link name -> (samples x 6) joint reaction wrench (see :meth:`appell.Model.reactions`)
         along the motion, with the accelerations the simulation had."""
         m = self.model
-        nq = len(m.q_names)
         if "reactions" not in self._cache:
             rows = []
             for k, t in enumerate(self.t):
                 x = self.x[k]
-                qdd = m.rhs(t, x, self.p)[nq:] if self.drive is None else self.drive(t, self._state(k))[nq : 2 * nq]
+                qdd = self._qdd(k)
                 rows.append(np.concatenate(list(m.reactions(t, x, qdd, self.p).values())))
             self._cache["reactions"] = np.array(rows)
         flat = self._cache["reactions"]
@@ -124,10 +132,7 @@ class Result:
             rows = []
             for k, t in enumerate(self.t):
                 x = self.x[k]
-                if self.drive is None:
-                    qdd = m.rhs(t, x, self.p)[nq:]
-                else:
-                    qdd = self.drive(t, self._state(k))[nq : 2 * nq]
+                qdd = self._qdd(k)
                 rows.append(m.inverse_dynamics(t, x[:nq], x[nq:], qdd, self.p))
             self._cache["efforts"] = np.array(rows)
         return self._cache["efforts"]
@@ -144,8 +149,9 @@ class Result:
         cols["kinetic_energy"], cols["potential_energy"] = T, V
         efforts = self.efforts()
         cols.update((f"{n}.effort", efforts[:, k]) for k, n in enumerate(self.model.effort_names))
-        if self.drive is not None:
-            cols.update((f"{n}.input", u) for n, u in zip(self.model.q_names, self.inputs().T))
+        kinds = {c.name: c.kind for c in self.model.layout.coordinates}  # actuated: joints and motors
+        cols.update((f"{n}.input", u) for n, u in zip(self.model.q_names, self.inputs().T)
+                    if kinds[n] in ("q", "eta", "q_motor", "eta_motor"))
         cols.update(self.joint_forces())
         if points:
             for name, xyz in self.points().items():

@@ -98,4 +98,5 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
     stats["seconds"] = time.perf_counter() - start
     if progress:
         progress(f"integrated {t_span[1] - t_span[0]:g} s in {stats['seconds']:.2f} s ({stats['nfev']} rhs calls)")
-    return Result(model, t, x[:, : len(x0) - nz], model.params(p), stats, drive=drive, z=x[:, len(x0) - nz :])
+    u = inputs if drive is None else None
+    return Result(model, t, x[:, : len(x0) - nz], model.params(p), stats, drive=drive, z=x[:, len(x0) - nz :], u=u)
