@@ -288,8 +288,9 @@ class Model:
 
     def inverse_dynamics(self, t, q, qd, qdd, p=None) -> np.ndarray:
         """Generalised forces realising ``qdd``, over ``effort_names`` (free, then prescribed)."""
-        x = np.concatenate([self._vec(q), self._vec(qd)])
-        return self._c.inverse_dynamics(t, x, self._vec(qdd), self.prescribed(t), self.params(p))
+        x = np.concatenate((q, qd)).astype(float, copy=False)
+        pr = self._pr_const if not self._prescribed else self.prescribed(t)
+        return self._c.inverse_dynamics(t, x, self._vec(qdd), pr, self._p if p is None else self.params(p))
 
     def energy(self, t, x, p=None):
         """``(kinetic, potential)`` in J; potential of gravity, zero at the base origin."""
