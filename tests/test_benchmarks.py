@@ -59,15 +59,12 @@ def test_quick_run_has_every_suite_and_the_plots(quick_run):
 
 
 def test_every_formulation_has_a_rigid_row(quick_run):
-    # a formulation whose module is missing gives a "not available" row, never a crash
     _, results = quick_run
     rows = results["rigid"]["rows"]
     assert sorted((r["formulation"], r["N"]) for r in rows) == sorted(
         [("gibbs-appell", 1), ("gibbs-appell", 2), ("newton-euler", 1), ("gibbs-appell-4x4", 1)])
-    for r in rows:
-        assert r["status"] in ("ok", "not available"), r
-    ga = [r for r in rows if r["formulation"] == "gibbs-appell"]
-    assert [r["status"] for r in ga] == ["ok", "ok"]
+    for r in rows:  # all three formulations ship with appell: each must build and run
+        assert r["status"] == "ok", r
 
 
 @pytest.mark.parametrize(

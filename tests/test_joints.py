@@ -96,6 +96,9 @@ def test_motor_takes_the_joint_input_and_starts_unloaded(build_model):
     assert model.x0.tolist() == [0.4, 0.4, 1.0, 1.0]
     assert model.inputs(0.0).tolist() == [0.0, 2.5]
     assert model.with_inputs({"drum.q": 1.5}).inputs(0.0).tolist() == [0.0, 1.5]
+    assert model.inputs(0.0, {"drum.q": 1.5}).tolist() == [0.0, 1.5]  # by name: on the motor, as in the spec
+    x = model.x0 + [0.0, 0.01, 0.0, 0.0]
+    assert rel_err(model.rhs(0.0, x, u={"drum.q": 1.5}), model.with_inputs({"drum.q": 1.5}).rhs(0.0, x)) < 1e-15
     assert model.joint_forces(0.0, model.x0) == {"drum.q.transmission": 0.0}
 
 
@@ -323,6 +326,39 @@ def test_computed_torque_tracks_a_quintic_to_round_off(build_model):
     assert rel_err(result.inputs(), result.efforts()) < 1e-8
 
 
+def test_computed_torque_through_a_stiff_flexible_transmission(build_model):
+    """Through a flexible transmission the drive sums the joint's and the motor's rigid-limit efforts
+    and applies them on the motor: they equal the rigid model's inverse dynamics, and a stiff
+    transmission tracks nearly as well as a rigid one."""
+    refs = {"a.q": (0.0, 1.0), "b.q": (0.0, -0.5), "b.eta": (0.0, 0.2)}
+    controllers = [{"coordinate": n, "law": "computed-torque", "kp": 100.0, "kd": 20.0,
+                    "reference": {"profile": "quintic", "start": s, "travel": d, "duration": 1.0}}
+                   for n, (s, d) in refs.items()]
+    rigid = rigid_arm(controllers)
+    flex = rigid.to_dict()
+    flex["name"] = "ct_flex"
+    flex["link"][0]["transmission"]["revolute"].update(stiffness=2e5, damping=5.0)
+    flex["link"][0]["friction"]["revolute"]["side"] = "motor"
+    model = build_model(appell.Spec.from_dict(flex))
+    assert model.q_names == ["a.q", "a.q_motor", "b.q", "b.eta"]
+    result = appell.simulate(model, (0.0, 1.5), rtol=1e-10, atol=1e-12)
+    for name, (s, d) in refs.items():
+        ref = appell.Quintic(s, d, 1.0)
+        assert max(abs(q - ref(t)[0]) for t, q in zip(result.t, result[name])) < 2e-4, name
+    reference = build_model(rigid)
+    k = len(result.t) // 3
+    t, x = result.t[k], result.x[k]
+    joints = [model.q_names.index(n) for n in reference.q_names]
+    qdd = []
+    for name, (s, d) in refs.items():
+        r, i = appell.Quintic(s, d, 1.0)(t), model.q_names.index(name)
+        qdd.append(r[2] + 20.0 * (r[1] - x[4 + i]) + 100.0 * (r[0] - x[i]))
+    tau = reference.inverse_dynamics(t, x[joints], x[[4 + i for i in joints]], np.array(qdd))
+    u = result.inputs()[k]
+    assert u[0] == 0.0  # nothing on the link side of the transmission
+    assert rel_err(u[[1, 2, 3]], tau) < 1e-12
+
+
 def test_pd_and_pid_on_the_motors_bring_a_flexible_arm_to_its_setpoint(build_model):
     """A two-link arm in the horizontal plane, link 2 an Euler-Bernoulli beam, both joints through
     flexible transmissions, PD (joint 1) and PID (joint 2) measured on the motors: the joints
@@ -370,6 +406,11 @@ def test_pd_and_pid_on_the_motors_bring_a_flexible_arm_to_its_setpoint(build_mod
     ({"friction": {"revolute": {"coulomb": -1.0}}}, "link[0].friction.revolute.coulomb", ">= 0"),
     ({"transmission": {"revolute": {"stifness": 1.0}}}, "link[0].transmission.revolute.stifness",
      'did you mean "stiffness"'),
+    ({"friction": {"revolute": {"coulomb": 1.0, "static": 0.5}}}, "link[0].friction.revolute.static",
+     "below the Coulomb level"),
+    ({"transmission": {"revolute": {"stiffness": 10.0, "rotor_inertia": 1e-3,
+                                    "backlash": {"half_width": 0.01, "stiffness": 20.0}}}},
+     "link[0].transmission.revolute.backlash.stiffness", "exceeds"),
 ])
 def test_joint_model_errors_name_the_field(change, field, words):
     link = {"name": "drum", "joint": "R", "body": _body(1.0, 0.2), **change}
@@ -446,3 +487,10 @@ def test_efforts_of_a_python_input_callable_are_its_inputs(build_model):
     assert result.drive is None
     assert rel_err(result.efforts(), result.inputs()) < 1e-8
     assert rel_err(result.inputs()[3], law(result.t[3], result.x[3])) < 1e-15
+
+
+def test_a_bare_controller_is_taken_as_a_list(build_model):
+    model = build_model(rigid_arm([]))
+    pd = appell.Controller("a.q", "pd", appell.Constant(0.3), kp=50.0, kd=5.0)
+    result = appell.simulate(model, (0.0, 0.2), controllers=pd, samples=5)
+    assert result.inputs()[-1, 0] != 0.0

@@ -132,7 +132,9 @@ class Model:
     Arrays follow :mod:`appell.layout`: ``x = [q, q_dot]`` over ``q_names``; ``p``
     is ``None`` (the spec's values), a dict of overrides by ``param_names`` or a
     full vector; ``u`` is ``None`` (the spec's inputs at ``t``), a dict by
-    coordinate name (missing ones are zero) or a vector over ``q_names``.
+    coordinate name (missing ones are zero; a joint with a flexible transmission
+    passes its input to its motor, as in the spec) or a vector over ``q_names``
+    (per coordinate, as it stands: a value at a joint acts on the link side).
     """
 
     def __init__(self, compiled, spec, formulation="gibbs-appell"):
@@ -222,7 +224,10 @@ class Model:
             unknown = sorted(set(u) - set(self.q_names))
             if unknown:
                 raise KeyError(f"u: unknown coordinate(s) {unknown}; inputs act on model.q_names")
-            return np.array([float(u.get(n, 0.0)) for n in self.q_names])
+            out = np.zeros(len(self.q_names))
+            for name, value in u.items():  # by name, a joint's input acts on its motor (as in the spec)
+                out[self.q_names.index(self._input_target(name))] += float(value)
+            return out
         out = np.ascontiguousarray(u, dtype=float)
         if out.shape != self._u0.shape:
             raise ValueError(f"u: expected {self._u0.size} values (model.q_names), got shape {out.shape}")
@@ -322,6 +327,10 @@ class Model:
     def input_profile(self, name):
         return self._inputs[self.q_names.index(name)]
 
+    def _input_target(self, name):
+        """The coordinate an input named ``name`` acts on: a joint's motor if it has one."""
+        return name + "_motor" if name + "_motor" in self.q_names else name
+
     def with_inputs(self, inputs: dict):
         """A copy whose spec inputs are replaced for the named free coordinates."""
         clone = object.__new__(Model)
@@ -330,9 +339,8 @@ class Model:
         for name, value in inputs.items():
             if name not in self.q_names:
                 raise KeyError(f"inputs: {name!r} is not a free coordinate; free coordinates are {self.q_names}")
-            if name + "_motor" in self.q_names:  # a joint's input acts on its motor
-                name += "_motor"
-            clone._inputs[self.q_names.index(name)] = None if value is None else as_profile(value, f"inputs[{name!r}]")
+            profile = None if value is None else as_profile(value, f"inputs[{name!r}]")
+            clone._inputs[self.q_names.index(self._input_target(name))] = profile
         clone._has_inputs = any(f is not None for f in clone._inputs)
         clone._fast = not clone._prescribed and not clone._has_inputs
         clone._open_loop = None

@@ -735,8 +735,16 @@ def _check_joint_models(problems: Problems, v: dict, path: str) -> None:
                 if getattr(tr, key) not in (None, 0.0):
                     problems.add(join(where, key), f"{key} needs a flexible transmission",
                                  "give stiffness (N m/rad or N/m), or remove " + key)
+    for part, tr in v["transmission"].items():
+        if tr.backlash is not None and tr.flexible and tr.backlash.stiffness > tr.stiffness:
+            problems.add(join(join(join(join(path, "transmission"), part), "backlash"), "stiffness"),
+                         f"the stiffness inside the gap ({tr.backlash.stiffness:g}) exceeds the transmission's "
+                         f"({tr.stiffness:g})", "give backlash.stiffness <= stiffness (0 for a free gap)")
     for part, fr in v["friction"].items():
         where = join(join(path, "friction"), part)
+        if fr.static is not None and fr.static < fr.coulomb:
+            problems.add(join(where, "static"), f"static friction {fr.static:g} is below the Coulomb level "
+                         f"{fr.coulomb:g}", "give static >= coulomb (or leave static out for Coulomb + viscous)")
         tr = v["transmission"].get(part)
         if fr.side == "motor" and not (tr is not None and tr.flexible):
             problems.add(join(where, "side"), 'side = "motor" needs a flexible transmission on this part '
@@ -868,6 +876,8 @@ def _read_controllers(problems: Problems, value: Any, path: str) -> Any:
 def read_controllers(spec: Spec, controllers) -> list[Controller]:
     """Check ``controllers`` (Controller objects or their tables) against ``spec``; one SpecError for all."""
     problems = Problems()
+    if isinstance(controllers, (Controller, Mapping)):
+        controllers = [controllers]  # one controller given bare
     out = _read_controllers(problems, list(controllers), "controllers")
     if out is not INVALID:
         _check_controllers(problems, spec.links, out)
