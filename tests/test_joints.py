@@ -494,3 +494,28 @@ def test_a_bare_controller_is_taken_as_a_list(build_model):
     pd = appell.Controller("a.q", "pd", appell.Constant(0.3), kp=50.0, kd=5.0)
     result = appell.simulate(model, (0.0, 0.2), controllers=pd, samples=5)
     assert result.inputs()[-1, 0] != 0.0
+
+
+def test_pid_holds_a_gravity_loaded_arm_through_a_flexible_transmission(build_model):
+    """Joint a turns about a horizontal axis, through a flexible transmission measured on the motor:
+    the PID integrals take over the gravity load, the joints settle at their setpoints and the
+    motor torque equals the static gravity torque up to the Coulomb band."""
+    flex = rigid_arm([]).to_dict()
+    flex["name"] = "ct_flex"  # the topology of the computed-torque test above: compiled once
+    flex["link"][0]["transmission"]["revolute"].update(stiffness=2e5, damping=5.0)
+    flex["link"][0]["friction"]["revolute"]["side"] = "motor"
+    setpoints = {"a.q": 0.6, "b.q": -0.4, "b.eta": 0.1}
+    flex["controller"] = [{"coordinate": n, "law": "pid", "kp": 400.0, "ki": 800.0, "kd": 40.0,
+                           "measure": "motor" if n == "a.q" else "joint",
+                           "reference": {"profile": "quintic", "start": 0.0, "travel": v, "duration": 1.0}}
+                          for n, v in setpoints.items()]
+    model = build_model(appell.Spec.from_dict(flex))
+    result = appell.simulate(model, (0.0, 6.0), method="LSODA", rtol=1e-9, atol=1e-11)
+    for name, value in setpoints.items():
+        assert abs(result[name][-1] - value) < 1e-3, name
+    q = result.q[-1]
+    hold = model.inverse_dynamics(result.t[-1], q, np.zeros(4), np.zeros(4))  # static load, rest
+    u = result.inputs()[-1]
+    load = hold[0] + hold[1]  # the spring carries it: link side ~0, motor side the whole load
+    assert abs(load) > 2.0 and abs(hold[0]) < 1e-3 * abs(load)
+    assert abs(u[1] - load) < 0.3 + 0.05 * abs(load)  # up to the Coulomb band (0.3 N m) on the motor
