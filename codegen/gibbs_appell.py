@@ -28,40 +28,17 @@ from __future__ import annotations
 
 import time
 
-
-from appell.layout import Layout
-
 from . import recursion
-from .builder import Builder
-from .chain import build_chain
 from .eom import EquationsOfMotion
-from .links import link_model
-from .spatial import SpatialInertia, Wrench
 from .recursion import tip_rows
-from .symbols import Symbols
+from .spatial import SpatialInertia, Wrench
 from .vectors import ZERO, add, dot, matvec, scale
 
-class GibbsAppell:
+
+class GibbsAppell(recursion.Recursive3x3):
     """Derives the :class:`EquationsOfMotion` of a spec."""
 
     formulation = "gibbs-appell"
-
-    def __init__(self, spec):
-        self.spec = spec
-        self.layout = Layout(spec)
-        self.s = Symbols(self.layout)
-        self.b = Builder()
-        self.b.reserve(self.s.all_names())
-        self.frames = build_chain(spec, self.layout, self.s, self.b)
-        self.links = [link_model(link, self.layout, self.s, self.b, f) for link, f in zip(spec.links, self.frames)]
-        self.gravity = tuple(self.s.p[k] for k in ("gravity_x", "gravity_y", "gravity_z"))
-
-    # -- forward recursion (shared with Newton–Euler) ------------------------------
-    def velocities(self):
-        return recursion.velocities(self.frames, self.links, self.b)
-
-    def accelerations(self, vel, bias: bool):
-        return recursion.accelerations(self.frames, self.links, self.b, self.gravity, vel, bias)
 
     # -- backward recursion --------------------------------------------------
     def generalized_forces(self, vel, acc, bias: bool):
@@ -97,9 +74,6 @@ class GibbsAppell:
         return recursion.composite_mass_matrix(self.frames, self.links, self.layout, self.b, own, payloads)
 
     # -- energy and points -----------------------------------------------------
-    def positions(self):
-        return recursion.positions(self.frames, self.links, self.b)
-
     def energies(self, vel, pos):
         T, V = ZERO, ZERO
         for m, (_, wC, vC, wT, vT), (RC, oC, RT, oT) in zip(self.links, vel, pos):

@@ -68,14 +68,9 @@ import time
 
 import sympy as sp
 
-from appell.layout import Layout
-
-from .builder import Builder
-from .chain import build_chain
 from .eom import EquationsOfMotion
-from .links import RigidLink, link_model
-from .recursion import is_free
-from .symbols import Symbols
+from .links import RigidLink
+from .recursion import Mechanism, is_free
 from .vectors import IDENTITY, ZERO, ZERO3, scale
 
 ONE = sp.Integer(1)
@@ -187,20 +182,13 @@ def translation(T):
     return tuple(T[i][3] for i in range(3))
 
 
-class GibbsAppell4x4:
+class GibbsAppell4x4(Mechanism):
     """Derives the :class:`EquationsOfMotion` of a spec with 4x4 transforms."""
 
     formulation = "gibbs-appell-4x4"
 
     def __init__(self, spec):
-        self.spec = spec
-        self.layout = Layout(spec)
-        self.s = Symbols(self.layout)
-        self.b = Builder()
-        self.b.reserve(self.s.all_names())
-        self.frames = build_chain(spec, self.layout, self.s, self.b)
-        self.links = [link_model(link, self.layout, self.s, self.b, f) for link, f in zip(spec.links, self.frames)]
-        self.gravity = tuple(self.s.p[k] for k in ("gravity_x", "gravity_y", "gravity_z"))
+        super().__init__(spec)
         b = self.b
         self.rigid = [isinstance(m, RigidLink) for m in self.links]
         self.A_C = [homogeneous(f.R, f.d) for f in self.frames]

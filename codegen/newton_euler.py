@@ -85,19 +85,14 @@ import time
 
 import sympy as sp
 
-from appell.layout import Layout
-
 from . import recursion
-from .builder import Builder
-from .chain import build_chain
 from .eom import EquationsOfMotion
 from .fields import Field, cross_const
 from .fields import cross as fcross
 from .fields import dot as fdot
-from .links import RigidLink, link_model
-from .spatial import SpatialInertia, Wrench
+from .links import RigidLink
 from .recursion import SCREW_Q, tip_rows
-from .symbols import Symbols
+from .spatial import SpatialInertia, Wrench
 from .vectors import (
     E_X,
     IDENTITY,
@@ -147,7 +142,7 @@ def _bodies(gibbs):
     return [] if gibbs is None else list(gibbs.bodies)
 
 
-class NewtonEuler:
+class NewtonEuler(recursion.Recursive3x3):
     """Derives the :class:`EquationsOfMotion` of a spec by recursive Newton–Euler."""
 
     formulation = "newton-euler"
@@ -155,22 +150,8 @@ class NewtonEuler:
     def __init__(self, spec, mass_matrix: str = "composite"):
         if mass_matrix not in ("composite", "unit"):
             raise ValueError(f"mass_matrix must be 'composite' or 'unit', not {mass_matrix!r}")
-        self.spec = spec
+        super().__init__(spec)
         self.mass_method = mass_matrix
-        self.layout = Layout(spec)
-        self.s = Symbols(self.layout)
-        self.b = Builder()
-        self.b.reserve(self.s.all_names())
-        self.frames = build_chain(spec, self.layout, self.s, self.b)
-        self.links = [link_model(link, self.layout, self.s, self.b, f) for link, f in zip(spec.links, self.frames)]
-        self.gravity = tuple(self.s.p[k] for k in ("gravity_x", "gravity_y", "gravity_z"))
-
-    # -- forward recursion (shared with Gibbs–Appell) ------------------------------------
-    def velocities(self):
-        return recursion.velocities(self.frames, self.links, self.b)
-
-    def accelerations(self, vel, bias: bool):
-        return recursion.accelerations(self.frames, self.links, self.b, self.gravity, vel, bias)
 
     # -- one link's own inertial forces ------------------------------------------------------
     def own_wrench(self, m, aC, alC, wC, rel, tag):
@@ -346,9 +327,6 @@ class NewtonEuler:
         return mm.M
 
     # -- positions, energies, points -------------------------------------------------------------
-    def positions(self):
-        return recursion.positions(self.frames, self.links, self.b)
-
     def energies(self, vel, pos):
         T, V = ZERO, ZERO
         g = self.gravity

@@ -15,10 +15,55 @@ matrix.
 
 from __future__ import annotations
 
+from appell.layout import Layout
+
+from .builder import Builder
+from .chain import build_chain
+from .links import link_model
 from .spatial import SpatialInertia, Wrench
-from .vectors import E_Z, IDENTITY, ZERO, ZERO3, add, cross, matTvec, matmul, matvec, scale
+from .symbols import Symbols
+from .vectors import (
+    E_Z,
+    IDENTITY,
+    ZERO,
+    ZERO3,
+    add,
+    cross,
+    matmul,
+    matTvec,
+    matvec,
+    scale,
+)
 
 SCREW_Q = (ZERO3, E_Z)  # the revolute coordinate's motion screw at its collar, collar frame
+
+
+class Mechanism:
+    """What every formulation starts from: the layout, the input symbols, a builder with them
+    reserved, the joint chain, the link models and the gravity parameters."""
+
+    def __init__(self, spec):
+        self.spec = spec
+        self.layout = Layout(spec)
+        self.s = Symbols(self.layout)
+        self.b = Builder()
+        self.b.reserve(self.s.all_names())
+        self.frames = build_chain(spec, self.layout, self.s, self.b)
+        self.links = [link_model(link, self.layout, self.s, self.b, f) for link, f in zip(spec.links, self.frames)]
+        self.gravity = tuple(self.s.p[k] for k in ("gravity_x", "gravity_y", "gravity_z"))
+
+
+class Recursive3x3(Mechanism):
+    """A mechanism moved by the 3x3 recursions below (Gibbs–Appell and Newton–Euler)."""
+
+    def velocities(self):
+        return velocities(self.frames, self.links, self.b)
+
+    def accelerations(self, vel, bias: bool):
+        return accelerations(self.frames, self.links, self.b, self.gravity, vel, bias)
+
+    def positions(self):
+        return positions(self.frames, self.links, self.b)
 
 
 def tip_rows(model):
@@ -158,5 +203,5 @@ def composite_mass_matrix(frames, links, layout, b, own, payloads):
     return mm.M
 
 
-__all__ = ["SCREW_Q", "MassMatrix", "accelerations", "composite_mass_matrix", "is_free", "positions",
+__all__ = ["SCREW_Q", "MassMatrix", "Mechanism", "Recursive3x3", "accelerations", "composite_mass_matrix", "is_free", "positions",
            "tip_rows", "velocities"]

@@ -119,7 +119,7 @@ cdef class Drive:
     cdef rhs_fn rhs
     cdef inv_fn inv
     cdef readonly int nq, npr, nz
-    cdef double[::1] p, pr, u, x, xr, qdd, tau, out3
+    cdef double[::1] p, pr, u, x, xr, qdd, tau, err
     # profiles: kind, offset into data, for prescribed (npr), inputs (nq), references (nc)
     cdef int[::1] kind, offset
     cdef double[::1] data
@@ -143,7 +143,7 @@ cdef class Drive:
         self.xr = np.zeros(2 * nq + 1)
         self.qdd = np.zeros(nq + 1)
         self.tau = np.zeros(nq + npr + 1)
-        self.out3 = np.zeros(3)
+        self.err = np.zeros(len(law) + 1)  # each controller's tracking error at the last evaluation
         self.kind = np.ascontiguousarray(kind, dtype=np.intc)
         self.offset = np.ascontiguousarray(offset, dtype=np.intc)
         self.data = np.ascontiguousarray(np.append(data, 0.0), dtype=float)
@@ -153,9 +153,7 @@ cdef class Drive:
         self.measure = np.ascontiguousarray(np.append(measure, 0), dtype=np.intc)
         self.act = np.ascontiguousarray(np.append(act, 0), dtype=np.intc)
         self.zslot = np.ascontiguousarray(np.append(zslot, -1), dtype=np.intc)
-        self.nz = int(np.max(zslot)) + 1 if len(zslot) else 0
-        if self.nz < 0:
-            self.nz = 0
+        self.nz = int(np.max(zslot)) + 1 if len(zslot) else 0  # zslot is -1 for controllers without one
         self.kp = np.ascontiguousarray(np.append(kp, 0.0), dtype=float)
         self.ki = np.ascontiguousarray(np.append(ki, 0.0), dtype=float)
         self.kd = np.ascontiguousarray(np.append(kd, 0.0), dtype=float)
@@ -193,6 +191,7 @@ cdef class Drive:
                 self._profile(npr + nq + k, t, ref)
                 m = self.measure[k]
                 e = ref[0] - x[m]
+                self.err[k] = e
                 ed = ref[1] - x[nq + m]
                 v = self.kp[k] * e + self.kd[k] * ed
                 if self.zslot[k] >= 0:
@@ -254,8 +253,7 @@ cdef class Drive:
                 "method (Radau, BDF, LSODA) or tighter tolerances")
         for k in range(self.nc):
             if self.zslot[k] >= 0:
-                self._profile(self.npr + nq + k, t, &self.out3[0])
-                o[2 * nq + self.zslot[k]] = self.out3[0] - sv[self.measure[k]]
+                o[2 * nq + self.zslot[k]] = self.err[k]
         return out
 
     def inputs(self, double t, s):

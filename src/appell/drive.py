@@ -8,10 +8,9 @@ which evaluates all of them in C at every step.
 
 from __future__ import annotations
 
-import numpy as np
 
 from .errors import AppellError
-from .profiles import Constant, Cycloidal, FromCallable, Profile, Quintic, Sine, Table, as_profile
+from .profiles import Constant, Cycloidal, Profile, Quintic, Sine, Table, as_profile
 from .spec import read_controllers
 
 LAWS = {"pd": 0, "pid": 0, "computed-torque": 1}
@@ -34,12 +33,6 @@ def pack_profile(profile: Profile | None):
         n = s.c.shape[1]
         return 5, [float(n), *s.x, *s.c.ravel()]
     return 6, profile  # FromCallable or any other Profile: called back from C
-
-
-def input_target(model, name: str) -> str:
-    """The coordinate a joint's input acts on: its motor if it has one."""
-    motor = name + "_motor"
-    return motor if motor in model.q_names else name
 
 
 def make_drive(model, p=None, inputs=None, controllers=None):
@@ -79,7 +72,7 @@ def make_drive(model, p=None, inputs=None, controllers=None):
         law.append(LAWS[c.law])
         measured = c.coordinate + "_motor" if c.measure == "motor" else c.coordinate
         measure.append(q[measured])
-        act.append(q[input_target(model, c.coordinate)])
+        act.append(q[model._input_target(c.coordinate)])
         zslot.append(sum(1 for z in zslot if z >= 0) if c.law == "pid" else -1)
         kp.append(c.kp)
         ki.append(c.ki)
@@ -98,4 +91,4 @@ def make_drive(model, p=None, inputs=None, controllers=None):
         raise AppellError(f"{model.module_file} has no C drive interface; rebuild it ({exc})") from None
 
 
-__all__ = ["make_drive", "pack_profile", "input_target", "FromCallable"]
+__all__ = ["make_drive", "pack_profile"]

@@ -84,12 +84,17 @@ class Result:
     def _state(self, k):
         return np.concatenate([self.x[k], self.z[k]])
 
-    def _qdd(self, k):
-        """The free coordinates' accelerations at sample ``k``, as the simulation had them."""
-        t, x, nq = self.t[k], self.x[k], len(self.model.q_names)
-        if self.drive is not None:
-            return self.drive(t, self._state(k))[nq : 2 * nq]
-        return self.model.rhs(t, x, self.p, None if self._u is None else self._u(t, x))[nq:]
+    def accelerations(self):
+        """The free coordinates' accelerations per sample (samples x nq), as the simulation had them."""
+        if "qdd" not in self._cache:
+            nq, rows = len(self.model.q_names), []
+            for k, (t, x) in enumerate(zip(self.t, self.x)):
+                if self.drive is not None:
+                    rows.append(self.drive(t, self._state(k))[nq : 2 * nq])
+                else:
+                    rows.append(self.model.rhs(t, x, self.p, None if self._u is None else self._u(t, x))[nq:])
+            self._cache["qdd"] = np.array(rows).reshape(len(self.t), nq)
+        return self._cache["qdd"]
 
     def inputs(self):
         """Actuator efforts per sample over ``model.q_names``: input profiles plus controller output
@@ -113,11 +118,8 @@ class Result:
         along the motion, with the accelerations the simulation had."""
         m = self.model
         if "reactions" not in self._cache:
-            rows = []
-            for k, t in enumerate(self.t):
-                x = self.x[k]
-                qdd = self._qdd(k)
-                rows.append(np.concatenate(list(m.reactions(t, x, qdd, self.p).values())))
+            rows = [np.concatenate(list(m.reactions(t, x, qdd, self.p).values()))
+                    for t, x, qdd in zip(self.t, self.x, self.accelerations())]
             self._cache["reactions"] = np.array(rows)
         flat = self._cache["reactions"]
         return {n: flat[:, 6 * k : 6 * k + 6] for k, n in enumerate(m.layout.links)}
@@ -129,11 +131,8 @@ class Result:
         m = self.model
         nq = len(m.q_names)
         if "efforts" not in self._cache:
-            rows = []
-            for k, t in enumerate(self.t):
-                x = self.x[k]
-                qdd = self._qdd(k)
-                rows.append(m.inverse_dynamics(t, x[:nq], x[nq:], qdd, self.p))
+            rows = [m.inverse_dynamics(t, x[:nq], x[nq:], qdd, self.p)
+                    for t, x, qdd in zip(self.t, self.x, self.accelerations())]
             self._cache["efforts"] = np.array(rows)
         return self._cache["efforts"]
 

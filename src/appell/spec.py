@@ -727,6 +727,10 @@ def _check_joint_models(problems: Problems, v: dict, path: str) -> None:
         if tr.flexible and coordinate is not None and coordinate.mode == "prescribed":
             problems.add(where, "a flexible transmission drives its joint through a spring, so the joint "
                          "cannot be prescribed", f'make {part} free (or locked), or remove stiffness')
+        if tr.backlash is not None and tr.flexible and tr.backlash.stiffness > tr.stiffness:
+            problems.add(join(join(where, "backlash"), "stiffness"),
+                         f"the stiffness inside the gap ({tr.backlash.stiffness:g}) exceeds the transmission's "
+                         f"({tr.stiffness:g})", "give backlash.stiffness <= stiffness (0 for a free gap)")
         if tr.flexible and not tr.rotor_inertia > 0.0:
             problems.add(join(where, "rotor_inertia"), "a flexible transmission's motor coordinate needs inertia",
                          "give rotor_inertia > 0 (kg m^2; with gear_ratio n it adds n^2 rotor_inertia)")
@@ -735,11 +739,6 @@ def _check_joint_models(problems: Problems, v: dict, path: str) -> None:
                 if getattr(tr, key) not in (None, 0.0):
                     problems.add(join(where, key), f"{key} needs a flexible transmission",
                                  "give stiffness (N m/rad or N/m), or remove " + key)
-    for part, tr in v["transmission"].items():
-        if tr.backlash is not None and tr.flexible and tr.backlash.stiffness > tr.stiffness:
-            problems.add(join(join(join(join(path, "transmission"), part), "backlash"), "stiffness"),
-                         f"the stiffness inside the gap ({tr.backlash.stiffness:g}) exceeds the transmission's "
-                         f"({tr.stiffness:g})", "give backlash.stiffness <= stiffness (0 for a free gap)")
     for part, fr in v["friction"].items():
         where = join(join(path, "friction"), part)
         if fr.static is not None and fr.static < fr.coulomb:
