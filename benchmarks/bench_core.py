@@ -120,14 +120,13 @@ def count_parts(eom, name: str, parts=("mass_matrix", "forcing")) -> dict:
     :func:`~appell.codegen.emit.emit_function` and printer.
     """
     from appell.codegen.emit import emit_function, functions, input_names
-    from appell.codegen.printer import CPrinter
 
-    printer = CPrinter(input_names(eom))
+    names = input_names(eom)
     out = {}
     for fn in functions(eom, name, True):
         part = fn.name[len(name) + 1:]
         if part in parts:
-            ops = emit_function(eom, fn, printer).ops
+            ops = emit_function(eom, fn, names).ops
             out[part] = {k: int(ops.get(k, 0)) for k in OP_KINDS}
             out[part]["total"] = total_ops(out[part])
     return out

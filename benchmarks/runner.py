@@ -72,10 +72,10 @@ PYDY_CAP_REASON = "the Kane derivation time doubles with every link"
 FLEX_THEORY = "euler-bernoulli"
 #: flexible chains derived and emitted (op counts) per formulation
 FLEX_OPS_SIZES = {f: (1, 2, 3, 4, 5, 6, 7, 8) for f in ("gibbs-appell", "newton-euler", "gibbs-appell-4x4")}
-#: flexible chains also compiled and timed, per formulation
-FLEX_COMPILE_SIZES = {"gibbs-appell": (1, 2, 3, 4), "newton-euler": (1, 2), "gibbs-appell-4x4": (1, 2)}
-FLEX_COMPILE_CAP_REASON = ("gcc on one long straight-line function: 81 s at N = 4 and 207 s at N = 6 for "
-                           "Gibbs-Appell, more for the larger 4x4 sources; all of N = 1 to 8 would not fit 20 minutes")
+#: flexible chains also compiled and timed, per formulation: all of them, since long functions are cut into
+#: parts compiled in parallel (before, one straight-line function took gcc 81 s at N = 4)
+FLEX_COMPILE_SIZES = {f: (1, 2, 3, 4, 5, 6, 7, 8) for f in ("gibbs-appell", "newton-euler", "gibbs-appell-4x4")}
+FLEX_COMPILE_CAP_REASON = "every chain length is compiled"
 KORAYEM_BEAMS = ("rigid", "euler-bernoulli", "timoshenko")
 
 QUICK = {
@@ -94,7 +94,7 @@ OPENSYMORO_FACTOR = 1.5
 FULL_RUN_LIMIT_S = 20 * 60
 ABA_RATIO_MAX, ABA_RATIO_UP_TO_N = 1.0, 8
 LAMBDIFY_SPEEDUP_MIN = 100.0
-BUILD_LIMITS = {6: 15.0, 12: 60.0}  # N -> seconds for derive + emit + compile (Gibbs-Appell)
+BUILD_LIMITS = {6: 1.5, 12: 3.0}  # N -> seconds for derive + emit + compile (Gibbs-Appell), build-speed issue
 #: "Linear" growth of inverse-dynamics ops: the linear least-squares fit leaves at most this
 #: relative RMS residual, and adding an N^2 term does not cut it by more than LINEAR_FIT_GAIN.
 LINEAR_FIT_TOL = 0.05
@@ -102,8 +102,9 @@ LINEAR_FIT_GAIN = 2.0
 #: a linear fit this close is linear whatever the quadratic fit gains (both residuals are round-off then)
 LINEAR_FIT_EXACT = 0.005
 FLEX_TARGET_N = 3
-FLEX_BUILD_LIMIT = 60.0
 FLEX_RHS_US_LIMIT = 10.0
+#: N -> seconds for derive + emit + compile of the flexible chain (Gibbs-Appell), build-speed issue
+FLEX_BUILD_LIMITS = {4: 15.0, 8: 60.0}
 
 
 def _say(msg: str) -> None:
@@ -382,12 +383,19 @@ def evaluate_targets(results: dict) -> list[dict]:
                                f"{r['emit_s']:.1f} + compile {r['compile_s']:.1f})",
                                None if r is None else r["build_s"] < lim))
     if "flexible" in results:
-        r = next((r for r in _ok(results["flexible"]["rows"]) if r.get("model") == "chain"
-                  and r["formulation"] == "gibbs-appell" and r["N"] == FLEX_TARGET_N and r.get("compile")), None)
+        def chain(n):
+            return next((r for r in _ok(results["flexible"]["rows"]) if r.get("model") == "chain"
+                         and r["formulation"] == "gibbs-appell" and r["N"] == n and r.get("compile")), None)
+
+        for n, lim in FLEX_BUILD_LIMITS.items():
+            r = chain(n)
+            out.append(_target("flexible", f"{n}-link RP Euler-Bernoulli chain (GA-3x3): derive + emit + compile "
+                               f"under {lim:.0f} s", f"build_s < {lim}",
+                               None if r is None else f"{r['build_s']:.1f} s (derive {r['derive_s']:.1f} + emit "
+                               f"{r['emit_s']:.1f} + compile {r['compile_s']:.1f})",
+                               None if r is None else r["build_s"] < lim))
+        r = chain(FLEX_TARGET_N)
         what = f"{FLEX_TARGET_N}-link RP Euler-Bernoulli chain (GA-3x3)"
-        out.append(_target("flexible", f"{what}: derive + emit + compile under {FLEX_BUILD_LIMIT:.0f} s",
-                           f"build_s < {FLEX_BUILD_LIMIT}", None if r is None else f"{r['build_s']:.1f} s",
-                           None if r is None else r["build_s"] < FLEX_BUILD_LIMIT))
         out.append(_target("flexible", f"{what}: rhs under {FLEX_RHS_US_LIMIT:.0f} µs from Python",
                            f"rhs_us < {FLEX_RHS_US_LIMIT}", None if r is None else f"{r['rhs_us']:.2f} µs",
                            None if r is None else r["rhs_us"] < FLEX_RHS_US_LIMIT))

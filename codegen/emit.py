@@ -8,15 +8,17 @@ deterministic: the same equations give the same bytes in any process.
 
 from __future__ import annotations
 
-import hashlib
+import heapq
+import json
 import string
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 
+import symengine as se
 import sympy as sp
 
-from .printer import CPrinter, cholesky_ops, count_ops, total
+from .printer import CPrinter, cholesky_ops, count_ops, to_symengine, total
 
 INDENT = "    "
 
@@ -33,15 +35,41 @@ class Function:
 
 @dataclass
 class EmittedFunction:
+    """A function's C: its ``body`` and, when it is long, the ``parts`` it calls.
+
+    A long function is cut into parts of about :data:`PART_OPS` operations,
+    each a C function of its own; the values one part leaves for a later one
+    live in a work vector ``w`` of ``nwork`` doubles, allocated on the stack of
+    the function (a slot is reused once its last reader has run). Register
+    allocation, which is what compilers spend their time on in long
+    straight-line code, then works on one part at a time, and the parts are
+    compiled in parallel in translation units of their own. A single
+    expression larger than :data:`STATEMENT_OPS` (the long sums of shape
+    integrals of a flexible link) is first cut into partial sums.
+    """
+
     name: str
     body: str
     ops: Counter
+    parts: list = field(default_factory=list)  # (operations, C text of one part function)
+    nwork: int = 0
+    statements: int = 0
+
+
+#: Operations of one part function before the next begins (measured in benchmarks/build_levers.py).
+PART_OPS = 2000
+#: Largest expression (in nodes of its tree) in one statement: bigger sums are cut into partial sums.
+STATEMENT_NODES = 2000
+#: Operations of the parts in one translation unit (the files compiled in parallel).
+UNIT_OPS = 10000
 
 
 def _ordered(assign: dict, order: dict, outputs):
-    """Assignments needed by ``outputs`` in dependency order (stable, hash-free)."""
+    """Statements in dependency order: each output right after the assignments it needs
+    (stable, hash-free). Items are ``(symbol, None)`` for an assignment, ``(None, k)``
+    for output ``k``."""
     done, out = set(), []
-    for _, expr in outputs:
+    for k, (_, expr) in enumerate(outputs):
         roots = sorted((s for s in expr.free_symbols if s in assign), key=order.__getitem__)
         stack = [(r, False) for r in reversed(roots)]
         while stack:
@@ -50,31 +78,157 @@ def _ordered(assign: dict, order: dict, outputs):
                 continue
             if expanded:
                 done.add(sym)
-                out.append(sym)
+                out.append((sym, None))
                 continue
             stack.append((sym, True))
-            deps = sorted((s for s in assign[sym].free_symbols if s in assign and s not in done), key=order.__getitem__)
+            deps = sorted((s for s in assign[sym].free_symbols if s in assign and s not in done),
+                          key=order.__getitem__)
             stack.extend((d, False) for d in reversed(deps))
+        out.append((None, k))
     return out
 
 
-def emit_function(eom, fn: Function, printer: CPrinter) -> EmittedFunction:
+class _Splitter:
+    """Cuts sums of more than ``limit`` expression nodes into named partial sums (added to ``assign``)."""
+
+    def __init__(self, assign: dict, order: dict, limit: int):
+        self.assign, self.order, self.limit = assign, order, limit
+        self.size: dict = {}
+        self.count = 0
+
+    def nodes(self, e) -> int:
+        n = self.size.get(e)
+        if n is None:
+            n = self.size[e] = 1 + sum(self.nodes(a) for a in e.args)
+        return n
+
+    def name(self, e):
+        sym = se.Symbol(f"_sum{self.count}")
+        self.count += 1
+        self.assign[sym] = e
+        self.order[sym] = len(self.order)
+        return sym
+
+    def split(self, e):
+        if self.nodes(e) <= self.limit:
+            return e
+        args = [self.split(a) for a in e.args]
+        if not isinstance(e, se.Add):
+            return e.func(*args)
+        groups, load = [[]], 0
+        for a in args:
+            w = self.nodes(a)
+            if groups[-1] and load + w > self.limit:
+                groups.append([])
+                load = 0
+            groups[-1].append(a)
+            load += w
+        if len(groups) == 1:
+            return e.func(*args)
+        return se.Add(*[self.name(se.Add(*g)) if len(g) > 1 else g[0] for g in groups])
+
+
+def _arg_names(params: str) -> list[str]:
+    return [a.strip().split()[-1].lstrip("*") for a in params.split(",")]
+
+
+def emit_function(eom, fn: Function, names: dict, part_ops: int | None = None) -> EmittedFunction:
+    """CSE (symengine) over ``fn``'s outputs and the intermediates they need, ordered, printed.
+
+    ``names`` maps input symbol names to their C spelling (:func:`input_names`);
+    ``part_ops`` overrides :data:`PART_OPS` (for measurements; 0: never cut).
+    """
+    limit = PART_OPS if part_ops is None else part_ops
     exprs = [sp.sympify(e) for _, e in fn.outputs]
     defs = eom.needed_defs(exprs)
-    tmp = sp.numbered_symbols("c", real=True, exclude=set(eom.defs) | set(printer._names))
-    reps, reduced = sp.cse([e for _, e in defs] + exprs, symbols=tmp, order="canonical")
+    converted = [to_symengine(e) for _, e in defs] + [to_symengine(e) for e in exprs]
+    reps, reduced = se.cse(converted)
     assign = dict(reps)
-    assign.update((sym, e) for (sym, _), e in zip(defs, reduced[: len(defs)]))
+    assign.update((se.Symbol(sym.name), e) for (sym, _), e in zip(defs, reduced[: len(defs)]))
+    outputs = [(target, e) for (target, _), e in zip(fn.outputs, reduced[len(defs):])]
     order = {s: k for k, s in enumerate(assign)}
-    outputs = [(target, e) for (target, _), e in zip(fn.outputs, reduced[len(defs) :])]
-    lines, ops = [], Counter()
-    for sym in _ordered(assign, order, outputs):
-        ops += count_ops(assign[sym])
-        lines.append(f"{INDENT}const double {printer._print_Symbol(sym)} = {printer.doprint(assign[sym])};")
-    for target, e in outputs:
-        ops += count_ops(e)
-        lines.append(f"{INDENT}{target} = {printer.doprint(e)};")
-    return EmittedFunction(fn.name, "\n".join(lines), ops)
+    if limit:
+        splitter = _Splitter(assign, order, STATEMENT_NODES)
+        for sym in list(assign):
+            assign[sym] = splitter.split(assign[sym])
+        outputs = [(target, splitter.split(e)) for target, e in outputs]
+    statements = _ordered(assign, order, outputs)
+    counts = [count_ops(assign[sym] if sym is not None else outputs[out][1]) for sym, out in statements]
+    ops = sum(counts, Counter())
+    cost = [total(c) + 1 for c in counts]
+
+    # names: the intermediates keep theirs, CSE temporaries and partial sums are numbered in order of use
+    taken = set(names.values()) | {s.name for s, _ in defs}
+    if "w" in taken:
+        raise RuntimeError(f"{fn.name}: an intermediate is named 'w', the name of the work vector")
+    numbered = {s for s, _ in reps} | {s for s in assign if s.name.startswith("_sum")}
+    local, k = {}, 0
+    for sym, _ in statements:
+        if sym is not None:
+            if sym in numbered:
+                while f"c{k}" in taken:
+                    k += 1
+                local[sym] = f"c{k}"
+                k += 1
+            else:
+                local[sym] = sym.name
+
+    # parts: consecutive statements of about ``limit`` operations each
+    chunk, load, c = [], 0, 0
+    for w in cost:
+        if limit and load and load + w > limit:
+            c += 1
+            load = 0
+        chunk.append(c)
+        load += w
+    nparts = c + 1
+    chunk_of = {sym: chunk[i] for i, (sym, _) in enumerate(statements) if sym is not None}
+    # values used in a later part than their own live in the work vector; a slot is free again
+    # in the parts after its last reader
+    spelled, nwork = dict(names), 0
+    if nparts > 1:
+        last = {}
+        for i, (sym, out) in enumerate(statements):
+            expr = assign[sym] if sym is not None else outputs[out][1]
+            for s in expr.free_symbols:
+                if s in chunk_of and chunk_of[s] != chunk[i]:
+                    last[s] = max(last.get(s, chunk[i]), chunk[i])
+        free, release, slot = [], {}, {}
+        for i, (sym, _) in enumerate(statements):
+            for s in release.pop(chunk[i], []):
+                heapq.heappush(free, slot[s])
+            if sym in last:
+                slot[sym] = heapq.heappop(free) if free else nwork
+                nwork = max(nwork, slot[sym] + 1)
+                release.setdefault(last[sym] + 1, []).append(sym)
+        for s in slot:
+            spelled[s.name] = f"w[{slot[s]}]"
+    spelled.update((s.name, local[s]) for s in local if s.name not in spelled)
+    printer = CPrinter(spelled)
+
+    lines, weights = [], [0] * nparts
+    for i, (sym, out) in enumerate(statements):
+        if sym is None:
+            target, e = outputs[out]
+            lines.append(f"{INDENT}{target} = {printer.doprint(e)};")
+        elif spelled[sym.name].startswith("w["):
+            lines.append(f"{INDENT}{spelled[sym.name]} = {printer.doprint(assign[sym])};")
+        else:
+            lines.append(f"{INDENT}const double {local[sym]} = {printer.doprint(assign[sym])};")
+    if nparts == 1:
+        return EmittedFunction(fn.name, "\n".join(lines), ops, statements=len(lines))
+    for i, w in enumerate(cost):
+        weights[chunk[i]] += w
+    args = _arg_names(fn.params)
+    voids = " ".join(f"(void){a};" for a in args)
+    parts, calls = [], [f"{INDENT}double w[{nwork}];"]
+    for c in range(nparts):
+        body = [line for line, ch in zip(lines, chunk) if ch == c]
+        pname = f"{fn.name}_part{c}"
+        parts.append((weights[c], f"APPELL_PART void {pname}({fn.params}, double *APPELL_RESTRICT w)\n{{\n"
+                                  f"{INDENT}{voids}\n" + "\n".join(body) + "\n}\n"))
+        calls.append(f"{INDENT}{pname}({', '.join(args)}, w);")
+    return EmittedFunction(fn.name, "\n".join(calls), ops, parts, nwork, len(lines))
 
 
 def input_names(eom) -> dict:
@@ -94,7 +248,7 @@ def input_names(eom) -> dict:
     for k, sym in enumerate(s.params):
         names[sym] = f"p[{k}]"
     names[s.t] = "t"
-    return names
+    return {sym.name: text for sym, text in names.items()}
 
 
 def functions(eom, prefix: str, count_parts: bool = False) -> list[Function]:
@@ -147,18 +301,29 @@ def codegen_fingerprint() -> str:
     return fp()
 
 
-def emit(eom, module_name: str, count_parts: bool = False) -> tuple[dict, dict]:
-    """C source, header and Cython wrapper of ``eom``; returns ``(files, info)``.
+_PART_MACROS = """#if defined(__GNUC__)
+#define APPELL_PART __attribute__((visibility("hidden")))
+#else
+#define APPELL_PART
+#endif
+#define APPELL_RESTRICT restrict"""
+
+
+def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None = None) -> tuple[dict, dict]:
+    """C source and header of ``eom``, and the translation units of its long functions' parts;
+    returns ``(files, info)``.
 
     ``count_parts`` also counts the operations of the mass matrix and of the forcing
     alone (each with its own CSE; costs extra emission time, changes no file).
+    ``part_ops`` overrides :data:`PART_OPS` (for measurements; 0 never cuts a function).
     """
     import appell
 
     prefix = module_name
-    printer = CPrinter(input_names(eom))
-    emitted = [emit_function(eom, fn, printer) for fn in functions(eom, prefix)]
-    parts = [emit_function(eom, fn, printer) for fn in functions(eom, prefix, True)] if count_parts else []
+    names = input_names(eom)
+    emitted = [emit_function(eom, fn, names, part_ops) for fn in functions(eom, prefix)]
+    parts = [emit_function(eom, fn, names, part_ops) for fn in functions(eom, prefix, True)] \
+        if count_parts else []
     lay = eom.layout
     nq = lay.nq
     ops = {e.name[len(prefix) + 1 :]: dict(sorted(e.ops.items())) for e in emitted}
@@ -177,6 +342,7 @@ def emit(eom, module_name: str, count_parts: bool = False) -> tuple[dict, dict]:
         "formulation": eom.formulation,
         "spec_hash": lay.topology_hash()[:16],
     }
+    units = _units(module_name, emitted)
     subs = dict(
         prefix=prefix,
         PREFIX=prefix.upper(),
@@ -195,25 +361,65 @@ def emit(eom, module_name: str, count_parts: bool = False) -> tuple[dict, dict]:
         nlinks=len(lay.links),
         op_lines=op_lines,
         layout_comment=_layout_comment(lay, eom.param_names),
+        sources=", ".join([f"{module_name}.c"] + list(units)),
     )
+    metadata = {
+        "module": module_name,
+        "model_id": eom.notes.get("model_id", ""),
+        **stamp,
+        "param_names": list(eom.param_names),
+        "q_names": list(lay.q_names),
+        "prescribed_names": list(lay.prescribed_names),
+        "point_names": list(lay.point_names),
+        "deflection_names": list(lay.deflection_names),
+        "joint_force_names": list(lay.joint_force_names),
+        "ops": header_ops,
+        "units": len(units) + 1,
+    }
     body = {f"body_{e.name[len(prefix) + 1:]}": e.body for e in emitted}
+    prototypes = [f"void {e.name}_part{k}({fn.params}, double *APPELL_RESTRICT w);"
+                  for e, fn in zip(emitted, functions(eom, prefix)) for k in range(len(e.parts))]
+    prelude = "\n" + _PART_MACROS + "\n\n/* the parts of the long functions, in " + ", ".join(units) + " */\n" \
+        + "\n".join(prototypes) + "\n" if prototypes else ""
     header = _template("model.h.tmpl").substitute(subs)
-    source = _template("model.c.tmpl").substitute(subs, **body, names_array=_c_strings(eom.param_names))
-    c_hash = hashlib.sha256(source.encode()).hexdigest()
-    pyx = _template("model.pyx.tmpl").substitute(
-        subs,
-        source_hash=c_hash,
-        model_id=eom.notes.get("model_id", ""),
-        param_names=_py_tuple(eom.param_names),
-        q_names=_py_tuple(lay.q_names),
-        prescribed_names=_py_tuple(lay.prescribed_names),
-        point_names=_py_tuple(lay.point_names),
-        deflection_names=_py_tuple(lay.deflection_names),
-        joint_force_names=_py_tuple(lay.joint_force_names),
-        ops_repr=repr(header_ops),
-    )
-    files = {f"{module_name}.c": source, f"{module_name}.h": header, f"{module_name}.pyx": pyx}
-    return files, {"ops": ops, "stamp": stamp}
+    source = _template("model.c.tmpl").substitute(subs, **body, names_array=_c_strings(eom.param_names),
+                                                  metadata=_c_literal(json.dumps(metadata, sort_keys=True)),
+                                                  part_prelude=prelude)
+    files = {f"{module_name}.c": source, f"{module_name}.h": header, **units}
+    return files, {"ops": ops, "stamp": stamp, "units": len(units) + 1,
+                   "statements": {e.name[len(prefix) + 1:]: e.statements for e in emitted}}
+
+
+def _units(module_name: str, emitted) -> dict:
+    """The part functions grouped, in order, into files of about :data:`UNIT_OPS` operations."""
+    groups, size = [], UNIT_OPS
+    for e in emitted:
+        for n, text in e.parts:
+            if not groups or size + n > UNIT_OPS:
+                groups.append([])
+                size = 0
+            groups[-1].append(text)
+            size += n
+    units = {}
+    for k, texts in enumerate(groups):
+        name = f"{module_name}_part{k}.c"
+        units[name] = (f"/* {name} -- generated by appell: parts of the long functions of {module_name}.c.\n"
+                       " * Do not edit: regenerate with `python -m appell.codegen.regenerate` or `appell build`.\n */\n"
+                       "#include <math.h>\n\n" + _PART_MACROS + "\n\n" + "\n".join(texts))
+    return units
+
+
+def _c_literal(text: str, width: int = 100) -> str:
+    """``text`` as a C string literal, cut into adjacent literals of about ``width`` characters."""
+    esc = text.replace("\\", "\\\\").replace('"', '\\"')
+    pieces = []
+    while esc:
+        cut = min(width, len(esc))
+        while cut < len(esc) and esc[cut - 1] == "\\":  # never split an escape
+            cut += 1
+        pieces.append(esc[:cut])
+        esc = esc[cut:]
+    return "\n".join(f'    "{p}"' for p in pieces) or '    ""'
 
 
 def _layout_comment(lay, param_names) -> str:
@@ -232,5 +438,3 @@ def _c_strings(names) -> str:
     return ",\n".join(f'    "{n}"' for n in names) or '    ""'
 
 
-def _py_tuple(names) -> str:
-    return "(" + "".join(f"{n!r}, " for n in names) + ")"

@@ -38,6 +38,6 @@ def generate(spec, formulation, module_name, model_id, progress=None, count_part
     say(f"derived in {t1 - t0:.2f} s ({len(eom.defs)} intermediates); emitting C ...")
     files, info = emit(eom, module_name, count_parts)
     t2 = time.perf_counter()
-    say(f"emitted in {t2 - t1:.2f} s")
+    say(f"emitted in {t2 - t1:.2f} s ({info['units']} C files, rhs {sum(info['ops']['rhs'].values())} ops)")
     info.update(derive_seconds=t1 - t0, emit_seconds=t2 - t1, eom=eom)
     return files, info

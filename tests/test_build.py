@@ -1,16 +1,18 @@
-"""Build and cache of compiled extensions (appell.extensions).
+"""Build and cache of compiled model libraries (appell.extensions).
 
-A tiny hand-written Cython wrapper around a C function that adds two doubles
-stands in for a generated model, so these tests exercise only the build
-machinery. Without a C compiler they skip locally and fail in CI.
+A tiny hand-written C library that adds two doubles (split over two
+translation units, so the parallel compile is exercised) stands in for a
+generated model and is called through ctypes, so these tests exercise only
+the build machinery. Without a C compiler they skip locally and fail in CI.
 """
+
+import ctypes
 
 import json
 import multiprocessing
 import os
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import pytest
@@ -26,20 +28,29 @@ if _cc_path is None and not os.environ.get("CI"):
 
 
 def adder_sources(module, body="return a + b;", c_name="adder.c"):
-    """Sources of an extension ``module`` whose ``add(a, b)`` calls C in ``c_name``."""
+    """Sources of a library whose ``adder_add(a, b)`` (in ``c_name``) runs ``body`` through a second unit."""
     return {
-        f"{module}.pyx": textwrap.dedent(
-            """\
-            cdef extern from "adder.h":
-                double adder_add(double a, double b)
-
-            def add(double a, double b):
-                return adder_add(a, b)
-            """
-        ),
-        "adder.h": "double adder_add(double a, double b);\n",
-        c_name: '#include "adder.h"\n\ndouble adder_add(double a, double b) { %s }\n' % body,
+        "adder.h": "double adder_add(double a, double b);\ndouble adder_body(double a, double b);\n",
+        c_name: '#include "adder.h"\n\ndouble adder_add(double a, double b) { return adder_body(a, b); }\n',
+        "adder_body.c": '#include "adder.h"\n\ndouble adder_body(double a, double b) { %s }\n' % body,
     }
+
+
+class Adder:
+    """The built adder library, called through ctypes."""
+
+    def __init__(self, directory, module):
+        self.directory = Path(directory)
+        self.lib = ctypes.CDLL(str(self.directory / f"{module}{build.LIBRARY_SUFFIX}"))
+        self.lib.adder_add.restype = ctypes.c_double
+        self.lib.adder_add.argtypes = [ctypes.c_double, ctypes.c_double]
+
+    def add(self, a, b):
+        return self.lib.adder_add(a, b)
+
+
+def compile_adder(module, sources, **kw):
+    return Adder(build.compile_library(module, sources, **kw), module)
 
 
 @pytest.fixture
@@ -83,16 +94,17 @@ def test_key_depends_on_sources_flags_and_versions(monkeypatch):
     monkeypatch.setattr(build, "COMPILE_ARGS", ["-O1"])
     assert build.build_key(src) != key
     monkeypatch.undo()
-    monkeypatch.setattr(build, "tool_versions", lambda: {"cython": "0"})
+    monkeypatch.setattr(build, "tool_versions", lambda: {"compiler": "0"})
     assert build.build_key(src) != key
     assert not any("-Ofast" in a or "fast-math" in a for a in build.COMPILE_ARGS)
 
 
 def test_builds_loads_and_reuses_the_cache(cache, tmp_path):
     messages = []
-    mod = build.compile_module("adder_basic", adder_sources("adder_basic"), progress=messages.append)
+    mod = compile_adder("adder_basic", adder_sources("adder_basic"), progress=messages.append, jobs=2)
     assert mod.add(1.5, 2.25) == 3.75
-    assert messages[0] == "compiling adder_basic ..." and messages[-1].startswith("done in ")
+    assert messages[0] == "compiling adder_basic (2 units, 2 at once) ..." and messages[-1].startswith("compiled and linked in ")
+    assert [m.split(" (")[0] for m in messages[1:3]] == ["compiled 1/2 units", "compiled 2/2 units"]
     (target,) = build_dirs(cache, "adder_basic")
     key = build.build_key(adder_sources("adder_basic"))
     assert target.name == f"adder_basic-{key[:16]}"
@@ -102,19 +114,22 @@ def test_builds_loads_and_reuses_the_cache(cache, tmp_path):
     assert (target / "adder.c").read_text() == adder_sources("adder_basic")["adder.c"]
     assert leftovers(cache) == []
 
-    # same process: the very same module object, no compiler
+    # again: the same directory, no compiler
     messages.clear()
-    again = build.compile_module("adder_basic", adder_sources("adder_basic"), progress=messages.append)
-    assert again is mod and messages == []
+    again = compile_adder("adder_basic", adder_sources("adder_basic"), progress=messages.append)
+    assert again.directory == target and messages == []
 
     # a new process loads the cached binary without compiling
     stamp = (target / "build.json").stat().st_mtime_ns
     out = run_python(
+        "import ctypes\n"
         "from appell import extensions as build\n"
         "from test_sources import sources\n"
         "msgs = []\n"
-        "m = build.compile_module('adder_basic', sources, progress=msgs.append)\n"
-        "print(m.add(2.0, 3.0), msgs)\n",
+        "d = build.compile_library('adder_basic', sources, progress=msgs.append)\n"
+        "lib = ctypes.CDLL(str(d / 'adder_basic.so'))\n"
+        "lib.adder_add.restype = ctypes.c_double\n"
+        "print(lib.adder_add(ctypes.c_double(2.0), ctypes.c_double(3.0)), msgs)\n",
         cache,
         cwd=_write_sources_module(tmp_path, adder_sources("adder_basic")),
     )
@@ -131,8 +146,8 @@ def _write_sources_module(tmp_path, sources):
 
 
 def test_changed_source_gets_a_new_directory(cache):
-    first = build.compile_module("adder_change", adder_sources("adder_change"))
-    second = build.compile_module("adder_change", adder_sources("adder_change", "return a - b;"))
+    first = compile_adder("adder_change", adder_sources("adder_change"))
+    second = compile_adder("adder_change", adder_sources("adder_change", "return a - b;"))
     assert first.add(5.0, 2.0) == 7.0
     assert second.add(5.0, 2.0) == 3.0
     assert len(build_dirs(cache, "adder_change")) == 2
@@ -141,10 +156,10 @@ def test_changed_source_gets_a_new_directory(cache):
 def test_c_syntax_error_raises_build_error_with_compiler_output(cache):
     sources = adder_sources("adder_broken", "return a + ;")
     with pytest.raises(BuildError) as info:
-        build.compile_module("adder_broken", sources)
+        compile_adder("adder_broken", sources)
     err = info.value
-    assert "adder_broken" in str(err) and "compil" in str(err)
-    assert "adder.c" in err.log and "error" in err.log
+    assert "adder_broken" in str(err) and "compiling adder_body.c" in str(err)
+    assert "adder_body.c" in err.log and "error" in err.log
     assert "expected expression" in err.log or "expected" in err.log
     assert build_dirs(cache, "adder_broken") == []
     assert leftovers(cache) == []
@@ -153,17 +168,19 @@ def test_c_syntax_error_raises_build_error_with_compiler_output(cache):
 def test_missing_compiler_says_what_to_install(cache, monkeypatch):
     monkeypatch.setenv("CC", "no-such-compiler-xyz")
     with pytest.raises(BuildError) as info:
-        build.compile_module("adder_nocc", adder_sources("adder_nocc"))
+        compile_adder("adder_nocc", adder_sources("adder_nocc"))
     assert "no-such-compiler-xyz" in str(info.value) and "apt install gcc" in str(info.value)
 
 
 def test_rejects_bad_source_sets(cache):
-    with pytest.raises(ValueError, match="m.pyx"):
-        build.compile_module("m", {"adder.c": ""})
+    with pytest.raises(ValueError, match="at least one .c file"):
+        build.compile_library("m", {"adder.h": ""})
     with pytest.raises(ValueError, match="plain file name"):
-        build.compile_module("m", {"m.pyx": "", "sub/x.c": ""})
+        build.compile_library("m", {"m.c": "", "sub/x.c": ""})
+    with pytest.raises(ValueError, match="expected one of"):
+        build.compile_library("m", {"m.c": "", "m.pyx": ""})
     with pytest.raises(ValueError, match="identifier"):
-        build.compile_module("1m", {"1m.pyx": ""})
+        build.compile_library("1m", {"1m.c": ""})
 
 
 def _build_in_child(cache_root, barrier, queue):
@@ -172,10 +189,8 @@ def _build_in_child(cache_root, barrier, queue):
 
     messages = []
     barrier.wait()
-    mod = child_build.compile_module(
-        "adder_race", adder_sources("adder_race"), progress=messages.append
-    )
-    queue.put((mod.add(20.0, 22.0), any(m.startswith("compiling") for m in messages)))
+    directory = child_build.compile_library("adder_race", adder_sources("adder_race"), progress=messages.append)
+    queue.put((Adder(directory, "adder_race").add(20.0, 22.0), any(m.startswith("compiling") for m in messages)))
 
 
 def test_concurrent_builds_share_one_directory(cache):
@@ -202,13 +217,13 @@ def test_module_works_from_another_directory(tmp_path, monkeypatch):
     elsewhere.mkdir()
     monkeypatch.chdir(work)
     monkeypatch.setenv("APPELL_CACHE", "rel_cache")
-    # the C file may share the module's name: Cython's own C goes elsewhere
-    mod = build.compile_module("adder_cwd", adder_sources("adder_cwd", c_name="adder_cwd.c"))
+    # the C file may share the module's name
+    mod = compile_adder("adder_cwd", adder_sources("adder_cwd", c_name="adder_cwd.c"))
     monkeypatch.chdir(elsewhere)
     assert mod.add(1.0, 1.0) == 2.0
     assert list(elsewhere.iterdir()) == []
     assert build_dirs(work / "rel_cache", "adder_cwd")
-    assert Path(mod.__file__).is_absolute()
+    assert mod.directory.is_absolute()
 
 
 def test_load_preset_missing_returns_none():

@@ -43,5 +43,7 @@ def test_generated_header_is_stamped():
     for fn in ("rhs_terms", "inverse_dynamics", "rhs", "energy", "points"):  # op counts per emitted function
         assert f" *   {fn} " in header
     assert "mass_matrix and forcing call rhs_terms" in header
-    pyx = (ROOT / "generated" / name / f"{name}.pyx").read_text()
-    assert model_id(spec) in pyx
+    # the model id sits in the JSON metadata of the C table; the installed preset carries it
+    from appell.extensions import load_preset
+
+    assert load_preset(name).MODEL_ID == model_id(spec)

@@ -20,7 +20,7 @@ def _load(args):
     from .spec import Spec
 
     spec = Spec.from_toml(args.spec)
-    return spec, build(spec, formulation=args.formulation, progress=_say)
+    return spec, build(spec, formulation=args.formulation, progress=_say, jobs=args.jobs)
 
 
 def cmd_build(args) -> int:
@@ -112,6 +112,16 @@ def cmd_bench(args) -> int:
     return subprocess.call(cmd, cwd=root)
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number of jobs, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected at least 1 job, got {value}")
+    return value
+
+
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="appell", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
@@ -121,6 +131,8 @@ def parser() -> argparse.ArgumentParser:
         p.add_argument("spec", help="spec file (TOML)")
         p.add_argument("--formulation", default="gibbs-appell",
                        help="derivation: gibbs-appell (default), newton-euler or gibbs-appell-4x4")
+        p.add_argument("--jobs", type=_positive_int, default=None,
+                       help="compiler processes at once when the model is built (default: the cores available)")
         return p
 
     with_spec("build", "derive, emit and compile (cached)").set_defaults(fn=cmd_build)

@@ -1,13 +1,15 @@
-"""Compile generated C plus its Cython wrapper into an extension, once.
+"""Compile a model's generated C into a shared library, once, and load it.
 
-A model's sources (the Cython wrapper ``<module>.pyx`` and the emitted C files
-and headers) are hashed together with the compiler flags and the versions of
-the tools that turn them into a binary (:func:`build_key`). The extension is
-built in a subprocess into ``cache_dir() / "<module>-<key[:16]>"`` and loaded
-from there by file path; a second call, in this process or any later one, loads
-the cached binary without running the compiler. Concurrent builds of the same
-module are serialised by a file lock, and a finished build appears in the cache
-in one atomic rename, so a reader never sees half a build.
+A model's sources (the emitted C files and headers: plain C99, no Python in
+them) are hashed together with the compiler flags and the compiler's identity
+(:func:`build_key`). The translation units are compiled in parallel
+(``jobs``, default: the cores this process may use), linked into
+``<module>.so`` in ``cache_dir() / "<module>-<key[:16]>"`` and opened by the
+generic wrapper :class:`appell._model.Compiled`, compiled once at install; a
+second call, in this process or any later one, loads the cached library
+without running the compiler. Concurrent builds of the same module are
+serialised by a file lock, and a finished build appears in the cache in one
+atomic rename, so a reader never sees half a build.
 
 This module does not import sympy: loading a model that is already built must
 stay cheap.
@@ -17,9 +19,6 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import importlib
-import importlib.machinery
-import importlib.metadata
 import importlib.util
 import json
 import os
@@ -27,12 +26,10 @@ import re
 import shlex
 import shutil
 import subprocess
-import sys
 import sysconfig
 import tempfile
 import threading
 import time
-import types
 from pathlib import Path
 from typing import Callable
 
@@ -42,9 +39,13 @@ __all__ = [
     "COMPILE_ARGS",
     "build_key",
     "cache_dir",
+    "compile_library",
     "compile_module",
+    "default_jobs",
     "find_c_compiler",
+    "load_built",
     "load_preset",
+    "open_library",
     "tool_versions",
 ]
 
@@ -52,43 +53,17 @@ __all__ = [
 #: against reference values to round-off and rely on IEEE semantics.
 COMPILE_ARGS = ["-O2"]
 
-# Within one process a Cython extension can be initialised only once per file,
-# so every loaded module is kept here by (module_name, key).
-_LOADED: dict[tuple[str, str], types.ModuleType] = {}
+# Within one process every loaded library is kept here by (module_name, key).
+_LOADED: dict[tuple[str, str], object] = {}
 _PROCESS_LOCK = threading.RLock()
 
 _COMPLETE = "complete"
 _BUILD_JSON = "build.json"
-_CYTHON_DIR = "_cython"  # Cython writes <module>.c here, so a C source may have that name too
 _OBJ_DIR = "_build"
-_SOURCE_SUFFIXES = (".pyx", ".pxd", ".pxi", ".c", ".h")
+_SOURCE_SUFFIXES = (".c", ".h")
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
-
-# Run by sys.executable inside the fresh build directory; argv[1] is a JSON
-# configuration. Two steps so a failure can say whether Cython or the C
-# compiler stopped.
-_BUILD_SCRIPT = r"""
-import json, sys
-cfg = json.loads(sys.argv[1])
-from setuptools import Extension
-if cfg["step"] == "cython":
-    from Cython.Build import cythonize
-    cythonize([Extension(cfg["module"], [cfg["pyx"]])], language_level=3,
-              build_dir=cfg["cython_dir"], force=True)
-else:
-    import numpy
-    from setuptools import setup
-    ext = Extension(
-        cfg["module"],
-        sources=cfg["sources"],
-        include_dirs=[cfg["include_dir"], numpy.get_include()],
-        define_macros=[("NPY_NO_DEPRECATED_API", "NPY_1_7_API_VERSION")],
-        extra_compile_args=cfg["compile_args"],
-    )
-    setup(name=cfg["module"], ext_modules=[ext],
-          script_args=["build_ext", "--inplace", "--build-temp", cfg["obj_dir"] + "/temp",
-                       "--build-lib", cfg["obj_dir"] + "/lib"])
-"""
+#: file name suffix of a built model library
+LIBRARY_SUFFIX = ".so"
 
 
 def cache_dir() -> Path:
@@ -104,25 +79,23 @@ def cache_dir() -> Path:
     return path
 
 
-@functools.lru_cache(maxsize=None)
-def _version(dist: str) -> str:
-    try:
-        return importlib.metadata.version(dist)
-    except importlib.metadata.PackageNotFoundError:
-        return "not installed"
-
-
 def tool_versions() -> dict[str, str]:
-    """Versions of everything that shapes a built binary (part of the cache key)."""
+    """What shapes a built library besides its sources (part of the cache key): the
+    compiler's identity, the platform and appell's version."""
     from appell import __version__
 
-    return {
-        "python": sys.version,
-        "cython": _version("Cython"),
-        "numpy": _version("numpy"),
-        "setuptools": _version("setuptools"),
-        "appell": __version__,
-    }
+    return {"compiler": _compiler_identity(), "platform": sysconfig.get_platform(), "appell": __version__}
+
+
+@functools.lru_cache(maxsize=None)
+def _compiler_identity() -> str:
+    cc = _compiler_command()
+    try:
+        out = subprocess.run([*cc, "--version"], capture_output=True, text=True, timeout=30, stdin=subprocess.DEVNULL)
+        first = (out.stdout or out.stderr).strip().splitlines()
+        return " ".join(cc) + ": " + (first[0] if first else "")
+    except (OSError, subprocess.SubprocessError):
+        return " ".join(cc) + ": not runnable"
 
 
 def build_key(sources: dict[str, str]) -> str:
@@ -141,18 +114,22 @@ def build_key(sources: dict[str, str]) -> str:
     return hashlib.sha256(blob).hexdigest()
 
 
+def _compiler_command() -> list[str]:
+    cc = os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc"
+    try:
+        return shlex.split(cc) or ["cc"]
+    except ValueError:
+        return [cc.strip() or "cc"]
+
+
 def find_c_compiler() -> tuple[str, str | None]:
-    """The C compiler setuptools will call: ``(program name, path or None)``.
+    """The C compiler models are built with: ``(program name, path or None)``.
 
     Taken from ``$CC`` or else Python's own build configuration; the path is
     ``None`` when that program is not on ``PATH``. Tests use this to skip
     locally when no compiler is installed.
     """
-    cc = os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc"
-    try:
-        prog = shlex.split(cc)[0]
-    except (ValueError, IndexError):
-        prog = cc.strip() or "cc"
+    prog = _compiler_command()[0]
     return prog, shutil.which(prog)
 
 
@@ -174,113 +151,104 @@ def _check_compiler(module_name: str) -> None:
 def _check_sources(module_name: str, sources: dict[str, str]) -> None:
     if not _IDENTIFIER.match(module_name):
         raise ValueError(f"module name {module_name!r} is not an identifier [A-Za-z_][A-Za-z0-9_]*")
-    pyx = f"{module_name}.pyx"
-    if pyx not in sources:
-        raise ValueError(f"sources for {module_name} need the Cython wrapper {pyx!r}; got {sorted(sources)}")
+    if not any(name.endswith(".c") for name in sources):
+        raise ValueError(f"sources for {module_name} need at least one .c file; got {sorted(sources)}")
     for name, text in sources.items():
         if not isinstance(name, str) or Path(name).name != name or name.startswith("."):
             raise ValueError(f"source name {name!r} must be a plain file name (no directories)")
         if not name.endswith(_SOURCE_SUFFIXES):
             raise ValueError(f"source {name!r}: expected one of {', '.join(_SOURCE_SUFFIXES)}")
-        if name.endswith(".pyx") and name != pyx:
-            raise ValueError(f"source {name!r}: only one Cython module, {pyx!r}, is built")
         if not isinstance(text, str):
             raise TypeError(f"source {name!r} must be text (str), got {type(text).__name__}")
 
 
-def _extension_file(directory: Path, module_name: str) -> Path | None:
-    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
-        candidate = directory / f"{module_name}{suffix}"
-        if candidate.is_file():
-            return candidate
-    return None
+def _library_file(directory: Path, module_name: str) -> Path:
+    return directory / f"{module_name}{LIBRARY_SUFFIX}"
 
 
 def _is_complete(directory: Path, module_name: str) -> bool:
-    return (directory / _COMPLETE).is_file() and _extension_file(directory, module_name) is not None
+    return (directory / _COMPLETE).is_file() and _library_file(directory, module_name).is_file()
 
 
-def _load(module_name: str, directory: Path) -> types.ModuleType:
-    path = _extension_file(directory, module_name)
-    if path is None:
-        raise BuildError(f"no compiled extension for {module_name} in {directory}", log="")
-    spec = importlib.util.spec_from_file_location(module_name, path)
-    if spec is None or spec.loader is None:
-        raise BuildError(f"cannot load {path} as an extension module", log="")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def open_library(path, module_name: str):
+    """The model library at ``path`` opened by the generic wrapper (:class:`appell._model.Compiled`)."""
+    from appell._model import Compiled
+
+    return Compiled(str(path), module_name)
 
 
-_STEP_TEXT = {
-    "cython": (
-        "translating the Cython wrapper",
-        "the .pyx wrapper has an error (see the Cython messages in .log)",
-    ),
-    "compile": (
-        "compiling and linking the C code",
-        "the C compiler rejected the sources (its messages are in .log); for C that appell "
-        "generated this is a bug in the code generator, please report it with the log",
-    ),
-}
+def default_jobs() -> int:
+    """Compiler processes run at once: the cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
 
 
-def _run_step(step: str, module_name: str, workdir: Path, config: dict) -> str:
-    """Run one build step in a subprocess in ``workdir``; return its output."""
-    cfg = dict(config, step=step, module=module_name)
-    proc = subprocess.run(
-        [sys.executable, "-c", _BUILD_SCRIPT, json.dumps(cfg)],
-        cwd=workdir,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        stdin=subprocess.DEVNULL,
-        text=True,
-        errors="replace",
-    )
-    log = proc.stdout or ""
+def _run(cmd: list[str], workdir: Path, what: str, module_name: str) -> str:
+    """Run one compiler command in ``workdir``; its output, or a BuildError that says what failed."""
+    try:
+        proc = subprocess.run(cmd, cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                              stdin=subprocess.DEVNULL, text=True, errors="replace")
+    except OSError as exc:
+        message = (f"building {module_name} failed while {what}: the program {cmd[0]!r} could not be run "
+                   f"({exc.strerror}); install a C compiler: `apt install gcc` (Debian/Ubuntu), "
+                   "`xcode-select --install` (macOS), or set CC")
+        raise BuildError(message, log=message) from None
+    log = " ".join(cmd) + "\n" + (proc.stdout or "")
     if proc.returncode != 0:
-        what, hint = _STEP_TEXT[step]
-        missing = re.search(r"command '([^']+)' failed: No such file or directory", log)
-        if missing:
-            hint = (
-                f"the program {missing.group(1)!r} could not be run; install a C compiler: "
-                "`apt install gcc` (Debian/Ubuntu), `xcode-select --install` (macOS), or set CC"
-            )
+        if proc.returncode < 0:
+            hint = (f"the compiler was stopped by signal {-proc.returncode} (killed, perhaps out of memory); "
+                    "try again with fewer jobs (`appell build --jobs 1`)")
+        else:
+            hint = ("the C compiler rejected the sources (its messages are in .log); for C that appell "
+                    "generated this is a bug in the code generator, please report it with the log")
         tail = "\n".join(log.rstrip().splitlines()[-25:])
         raise BuildError(
-            f"building {module_name} failed while {what} (step {step!r}, exit code {proc.returncode}): "
-            f"{hint}.\nLast lines of the output:\n{tail}",
+            f"building {module_name} failed while {what} (exit code {proc.returncode}): {hint}.\n"
+            f"Last lines of the output:\n{tail}",
             log=log,
         )
     return log
 
 
-def _build_into(tmp: Path, module_name: str, sources: dict[str, str], key: str) -> None:
-    """Write ``sources`` into the empty directory ``tmp`` and build there."""
+def _build_into(tmp: Path, module_name: str, sources: dict[str, str], key: str, jobs: int, say) -> dict:
+    """Write ``sources`` into the empty directory ``tmp``, compile the units in parallel, link."""
+    from concurrent.futures import ThreadPoolExecutor
+
     start = time.perf_counter()
     for name, text in sources.items():
         (tmp / name).write_text(text, encoding="utf-8")
-    pyx = f"{module_name}.pyx"
-    log = _run_step("cython", module_name, tmp, {"pyx": pyx, "cython_dir": _CYTHON_DIR})
-    c_sources = [f"{_CYTHON_DIR}/{module_name}.c"] + sorted(n for n in sources if n.endswith(".c"))
-    log += _run_step(
-        "compile",
-        module_name,
-        tmp,
-        {
-            "sources": c_sources,
-            "include_dir": str(tmp),
-            "compile_args": list(COMPILE_ARGS),
-            "obj_dir": _OBJ_DIR,
-        },
-    )
-    extension = _extension_file(tmp, module_name)
-    if extension is None:
-        raise BuildError(
-            f"building {module_name} finished but left no extension file in {tmp}",
-            log=log,
-        )
-    shutil.rmtree(tmp / _OBJ_DIR, ignore_errors=True)
+    objdir = tmp / _OBJ_DIR
+    objdir.mkdir()
+    cc = _compiler_command()
+    units = sorted(n for n in sources if n.endswith(".c"))
+    # the largest units first, so the parallel compile ends together
+    order = sorted(units, key=lambda n: (-len(sources[n]), n))
+    flags = [*COMPILE_ARGS, "-fPIC", "-I", str(tmp)]
+    done, logs, lock = [0], {}, threading.Lock()
+
+    def compile_unit(name):
+        log = _run([*cc, *flags, "-c", name, "-o", f"{_OBJ_DIR}/{name[:-2]}.o"], tmp, f"compiling {name}",
+                   module_name)
+        with lock:
+            done[0] += 1
+            logs[name] = log
+            say(f"compiled {done[0]}/{len(units)} units ({time.perf_counter() - start:.1f} s)")
+
+    jobs = max(1, min(jobs, len(units)))
+    if jobs == 1:
+        for name in order:
+            compile_unit(name)
+    else:
+        with ThreadPoolExecutor(jobs) as pool:
+            for future in [pool.submit(compile_unit, n) for n in order]:
+                future.result()
+    compiled_at = time.perf_counter()
+    library = _library_file(tmp, module_name)
+    link = _run([*cc, "-shared", "-o", library.name, *(f"{_OBJ_DIR}/{n[:-2]}.o" for n in units), "-lm"], tmp,
+                "linking", module_name)
+    shutil.rmtree(objdir, ignore_errors=True)
     seconds = time.perf_counter() - start
     info = {
         "module": module_name,
@@ -288,55 +256,59 @@ def _build_into(tmp: Path, module_name: str, sources: dict[str, str], key: str) 
         "versions": tool_versions(),
         "compile_args": list(COMPILE_ARGS),
         "sources": sorted(sources),
-        "extension": extension.name,
+        "library": library.name,
+        "jobs": jobs,
         "seconds": round(seconds, 3),
+        "compile_seconds": round(compiled_at - start, 3),
         "built": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
     (tmp / _BUILD_JSON).write_text(json.dumps(info, indent=2) + "\n", encoding="utf-8")
-    (tmp / "build.log").write_text(log, encoding="utf-8")
+    (tmp / "build.log").write_text("".join(logs[n] for n in units) + link, encoding="utf-8")
     (tmp / _COMPLETE).write_text(key + "\n", encoding="utf-8")
+    return info
 
 
-def compile_module(
-    module_name: str,
-    sources: dict[str, str],
-    *,
-    progress: Callable[[str], None] | None = None,
-) -> types.ModuleType:
-    """Build (or fetch from the cache) and load the extension ``module_name``.
+def compile_library(module_name: str, sources: dict[str, str], *, progress: Callable[[str], None] | None = None,
+                    jobs: int | None = None) -> Path:
+    """Build (or find in the cache) the shared library of ``sources``; its directory.
 
-    Parameters
-    ----------
-    module_name
-        Name of the extension and of its Cython wrapper ``<module_name>.pyx``.
-    sources
-        File name -> text: exactly one ``<module_name>.pyx`` plus the ``*.c``
-        and ``*.h`` files it needs (``*.pxd`` / ``*.pxi`` are accepted too).
-    progress
-        Optional callable given short status lines while a build runs.
-
-    Returns the loaded module; it is not put in ``sys.modules``. Raises
-    :class:`~appell.errors.BuildError`, carrying the full tool output in
-    ``.log``, when Cython or the C compiler fails or no compiler exists.
+    ``sources`` maps file names to text: the ``*.c`` translation units and the
+    ``*.h`` headers they include. ``jobs`` compiler processes run at once
+    (default :func:`default_jobs`). Raises :class:`~appell.errors.BuildError`,
+    carrying the full compiler output in ``.log``, when the compiler fails or
+    there is none.
     """
     _check_sources(module_name, sources)
     key = build_key(sources)
     say = progress or (lambda message: None)
+    root = cache_dir()
+    tag = f"{module_name}-{key[:16]}"
+    target = root / tag
+    if not _is_complete(target, module_name):
+        _build_locked(root, tag, target, module_name, sources, key, say, jobs or default_jobs())
+    return target
+
+
+def compile_module(module_name: str, sources: dict[str, str], *, progress: Callable[[str], None] | None = None,
+                   jobs: int | None = None):
+    """The compiled model ``module_name`` of the generated ``sources``, built once and opened.
+
+    Returns the :class:`appell._model.Compiled` wrapper, the same object for the
+    same sources within a process (see :func:`compile_library` for the rest).
+    """
+    _check_sources(module_name, sources)
+    key = build_key(sources)
     with _PROCESS_LOCK:
         cached = _LOADED.get((module_name, key))
         if cached is not None:
             return cached
-        root = cache_dir()
-        tag = f"{module_name}-{key[:16]}"
-        target = root / tag
-        if not _is_complete(target, module_name):
-            _build_locked(root, tag, target, module_name, sources, key, say)
-        module = _load(module_name, target)
+        target = compile_library(module_name, sources, progress=progress, jobs=jobs)
+        module = open_library(_library_file(target, module_name), module_name)
         _LOADED[(module_name, key)] = module
         return module
 
 
-def _build_locked(root, tag, target, module_name, sources, key, say) -> None:
+def _build_locked(root, tag, target, module_name, sources, key, say, jobs) -> None:
     from filelock import FileLock, Timeout
 
     lock = FileLock(str(root / f"{tag}.lock"))
@@ -356,9 +328,10 @@ def _build_locked(root, tag, target, module_name, sources, key, say) -> None:
         tmp = Path(tempfile.mkdtemp(prefix=f".{tag}-tmp-", dir=root))
         os.chmod(tmp, 0o755)  # mkdtemp makes it private; the cache entry should not be
         try:
-            say(f"compiling {module_name} ...")
+            units = sum(1 for n in sources if n.endswith(".c"))
+            say(f"compiling {module_name} ({units} units, {min(jobs, units)} at once) ...")
             start = time.perf_counter()
-            _build_into(tmp, module_name, sources, key)
+            _build_into(tmp, module_name, sources, key, jobs, say)
             if target.exists() and not _is_complete(target, module_name):
                 shutil.rmtree(target)  # a damaged entry (marker removed by hand, ...)
             try:
@@ -367,7 +340,7 @@ def _build_locked(root, tag, target, module_name, sources, key, say) -> None:
                 if not _is_complete(target, module_name):
                     raise
                 # another process won the race (lock not honoured): keep theirs
-            say(f"done in {time.perf_counter() - start:.1f} s")
+            say(f"compiled and linked in {time.perf_counter() - start:.1f} s")
         finally:
             if tmp.exists():
                 shutil.rmtree(tmp, ignore_errors=True)
@@ -375,27 +348,35 @@ def _build_locked(root, tag, target, module_name, sources, key, say) -> None:
         lock.release()
 
 
-def load_built(module_name: str, directory: Path) -> types.ModuleType:
-    """Load the extension ``module_name`` built earlier into ``directory`` (once per process)."""
+def load_built(module_name: str, directory: Path):
+    """The model ``module_name`` built earlier into ``directory``, opened (once per process)."""
     directory = Path(directory)
     with _PROCESS_LOCK:
         for (name, _), module in _LOADED.items():
-            if name == module_name and Path(module.__file__).parent == directory:
+            if name == module_name and Path(module.path).parent == directory:
                 return module
         if not _is_complete(directory, module_name):
             raise BuildError(f"{directory} holds no complete build of {module_name}")
-        module = _load(module_name, directory)
+        module = open_library(_library_file(directory, module_name), module_name)
         key = (directory / _COMPLETE).read_text(encoding="utf-8").strip()
         _LOADED[(module_name, key)] = module
         return module
 
 
-def load_preset(module_name: str) -> types.ModuleType | None:
-    """The preset extension ``appell._presets.<module_name>`` shipped in the wheel, or None."""
-    full = f"appell._presets.{module_name}"
+def load_preset(module_name: str):
+    """The preset model ``appell._presets.<module_name>`` compiled at install, opened, or None.
+
+    setup.py compiles each preset's plain C into the package directory under the
+    name an extension module would have; it is opened by path, not imported.
+    """
     try:
-        return importlib.import_module(full)
-    except ModuleNotFoundError as exc:
-        if exc.name in (full, "appell._presets"):
-            return None
-        raise
+        spec = importlib.util.find_spec(f"appell._presets.{module_name}")
+    except ModuleNotFoundError:
+        return None
+    if spec is None or not spec.origin or not os.path.isfile(spec.origin):
+        return None
+    with _PROCESS_LOCK:
+        key = ("preset", spec.origin)
+        if key not in _LOADED:
+            _LOADED[key] = open_library(spec.origin, module_name)
+        return _LOADED[key]

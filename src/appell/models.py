@@ -100,12 +100,14 @@ def generate_sources(spec, formulation: str = "gibbs-appell", progress=None, cou
                     count_parts)
 
 
-def build(spec, formulation: str = "gibbs-appell", *, progress=None) -> "Model":
+def build(spec, formulation: str = "gibbs-appell", *, progress=None, jobs=None) -> "Model":
     """The compiled model of ``spec`` (an ``appell.Spec``, a TOML path or a dict).
 
     Compiles once per topology and generator; later calls load the cached
-    extension without importing sympy. ``progress`` is an optional callable
-    receiving one-line status messages.
+    library without importing sympy. ``progress`` is an optional callable
+    receiving one-line status messages (each stage with its time, the compile
+    unit by unit); ``jobs`` compiler processes run at once (default: the cores
+    available).
     """
     spec = _as_spec(spec)
     _check_formulation(formulation)
@@ -117,11 +119,11 @@ def build(spec, formulation: str = "gibbs-appell", *, progress=None) -> "Model":
         module = _load_indexed(name, mid)
     if module is None:
         files, _ = generate_sources(spec, formulation, progress)
-        module = compile_module(name, files, progress=progress)
+        module = compile_module(name, files, progress=progress, jobs=jobs)
         index = _index_path(name, mid)
         index.parent.mkdir(parents=True, exist_ok=True)
         tmp = index.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(json.dumps({"module": name, "directory": str(Path(module.__file__).parent)}))
+        tmp.write_text(json.dumps({"module": name, "directory": str(Path(module.path).parent)}))
         os.replace(tmp, index)
     return Model(module, spec, formulation)
 
@@ -143,7 +145,7 @@ class Model:
         physical = tuple(layout.param_names)
         if names[: len(physical)] != physical or not all(map(is_shape_param, names[len(physical):])) \
                 or tuple(compiled.Q_NAMES) != tuple(layout.q_names):
-            raise AppellError(f"compiled module {compiled.__name__} does not match the spec's layout; rebuild it")
+            raise AppellError(f"compiled model {compiled.name} does not match the spec's layout; rebuild it")
         self.spec, self.layout, self.formulation = spec, layout, formulation
         self._c = compiled
         self.name = spec.name
@@ -158,7 +160,7 @@ class Model:
         self.default_params = default_params(spec, layout)
         self.default_params.update((n, shape_param_value(spec, n)) for n in names[len(physical):])
         self.ops = dict(compiled.OPS)
-        self.module_file = compiled.__file__
+        self.module_file = compiled.path
         self._p = np.array([self.default_params[n] for n in self.param_names], dtype=float)
         self._param_index = {n: k for k, n in enumerate(self.param_names)}
         coords = {f"{spec.links[i].name}.{kind}": c for i, kind, c in spec.coordinates()}
@@ -240,14 +242,13 @@ class Model:
     # -- dynamics -------------------------------------------------------------
     def rhs(self, t, x, p=None, u=None) -> np.ndarray:
         """``x_dot = [q_dot, M^-1 f]``."""
-        if p is None and u is None:
-            if self._fast:
-                try:
-                    return self._c.rhs(t, x, self._pr_const, self._p, self._u0)
-                except (TypeError, ValueError):
-                    pass
-            else:
-                return (self._open_loop or self.drive(controllers=[]))(t, x)
+        if self._fast and u is None and not isinstance(p, dict):
+            try:  # float64 arrays of the right shapes go straight to C, which checks them
+                return self._c.rhs(t, x, self._pr_const, self._p if p is None else p, self._u0)
+            except (TypeError, ValueError):
+                pass
+        elif p is None and u is None:
+            return (self._open_loop or self.drive(controllers=[]))(t, x)
         return self._c.rhs(t, self._vec(x), self.prescribed(t), self.params(p), self.inputs(t, u))
 
     def drive(self, p=None, inputs=None, controllers=None):
@@ -286,6 +287,11 @@ class Model:
         return dict(zip(self.joint_force_names, vals.tolist()))
 
     def mass_matrix(self, t, x, p=None) -> np.ndarray:
+        if not self._prescribed and not isinstance(p, dict):
+            try:
+                return self._c.mass_matrix(t, x, self._pr_const, self._p if p is None else p)
+            except (TypeError, ValueError):
+                pass
         return self._c.mass_matrix(t, self._vec(x), self.prescribed(t), self.params(p))
 
     def forcing(self, t, x, p=None, u=None) -> np.ndarray:
@@ -293,9 +299,13 @@ class Model:
 
     def inverse_dynamics(self, t, q, qd, qdd, p=None) -> np.ndarray:
         """Generalised forces realising ``qdd``, over ``effort_names`` (free, then prescribed)."""
-        x = np.concatenate((q, qd)).astype(float, copy=False)
         pr = self._pr_const if not self._prescribed else self.prescribed(t)
-        return self._c.inverse_dynamics(t, x, self._vec(qdd), pr, self._p if p is None else self.params(p))
+        if not isinstance(p, dict):
+            try:
+                return self._c.inverse_dynamics_split(t, q, qd, qdd, pr, self._p if p is None else p)
+            except (TypeError, ValueError):
+                pass
+        return self._c.inverse_dynamics_split(t, self._vec(q), self._vec(qd), self._vec(qdd), pr, self.params(p))
 
     def energy(self, t, x, p=None):
         """``(kinetic, potential)`` in J; potential of gravity, zero at the base origin."""
