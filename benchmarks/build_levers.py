@@ -1,7 +1,7 @@
 """What a model's build costs, stage by stage, and what the levers of the emitter buy.
 
     python -m benchmarks.build_levers                      # the issue's cases, default emission
-    python -m benchmarks.build_levers --cases flex4 --parts 150 300 1000000 --jobs 1 2
+    python -m benchmarks.build_levers --cases flex4 --parts 0 1000 2000 4000 --jobs 1 2
 
 For each case and setting it derives, emits and compiles into a fresh empty
 cache (``derive_s``, ``emit_s``, ``compile_s``, their sum ``build_s``), reports
@@ -9,8 +9,8 @@ the peak resident memory of the compiler processes (``cc_peak_MB``, the
 largest child's, from ``getrusage``) and of this process, the number of
 translation units, and the median time of one call of the compiled ``rhs``
 through the generic wrapper at a seeded random state (``rhs_us``). ``--parts``
-sets the longest function before it is cut into parts
-(:data:`appell.codegen.emit.PART_STATEMENTS`; a huge value gives one function,
+sets the operations of one part function
+(:data:`appell.codegen.emit.PART_OPS`; 0 gives one function per output,
 as before the cut), ``--jobs`` the parallel compile. Cases: ``slide4`` (one
 sliding RP link, Euler–Bernoulli, 4 modes per direction, flexible tail,
 stiffening, both joint coordinates free), ``flexN`` (the flexible benchmark
@@ -79,7 +79,7 @@ def measure(case: str, parts: int | None, jobs: int | None) -> dict:
         eom = derive(spec)
         eom.notes["model_id"] = model_id(spec)
         t1 = time.perf_counter()
-        files, info = emitter.emit(eom, name, part_statements=parts)
+        files, info = emitter.emit(eom, name, part_ops=parts)
         t2 = time.perf_counter()
         before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
         compiled = compile_module(name, files, jobs=jobs)
@@ -91,7 +91,7 @@ def measure(case: str, parts: int | None, jobs: int | None) -> dict:
         compiled.rhs(0.0, x, pr, p, u)
         reps = timeit.repeat(lambda: compiled.rhs(0.0, x, pr, p, u), number=2000, repeat=7)
     return {
-        "case": case, "parts": parts or emitter.PART_STATEMENTS, "jobs": jobs or default_jobs(),
+        "case": case, "parts": emitter.PART_OPS if parts is None else parts, "jobs": jobs or default_jobs(),
         "units": info["units"], "derive_s": t1 - t0, "emit_s": t2 - t1, "compile_s": t3 - t2, "build_s": t3 - t0,
         "cc_peak_MB": max(cc_peak, before) / 1024, "self_peak_MB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "rhs_us": statistics.median(reps) / 2000 * 1e6, "rhs_ops": sum(info["ops"]["rhs"].values()),

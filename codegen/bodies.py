@@ -17,6 +17,7 @@ section only has to state its Gibbs function.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import sympy as sp
@@ -45,17 +46,25 @@ class RigidBody:
 
 
 class LinkGibbs:
-    """The Gibbs function of the rigid bodies of one link, differentiated once and for all."""
+    """The Gibbs function of the rigid bodies of one link, differentiated once and for all.
+
+    Differentiated once per number of bodies, on placeholder masses, centres and
+    inertias (:func:`_generic_gibbs`); a link substitutes its own, so a chain of
+    N links does not differentiate N times the same function.
+    """
 
     def __init__(self, bodies):
         self.bodies = list(bodies)
-        S = sp.Add(*(b.gibbs(_A, _ALPHA, _W) for b in self.bodies))
-        self.S = S
-        # factor_terms: d(m/2 a.a)/da is m/2 (2 a_x ...); the 2s would cost a product each
-        self._grad_a = [sp.factor_terms(sp.diff(S, x)) for x in _A]
-        self._grad_alpha = [sp.factor_terms(sp.diff(S, x)) for x in _ALPHA]
-        H = [[sp.expand(sp.diff(g, y)) for y in (*_A, *_ALPHA)] for g in (*self._grad_a, *self._grad_alpha)]
-        self.inertia = _inertia_from_hessian(H)
+        placeholders, grad_a, grad_alpha, inertia = _generic_gibbs(len(self.bodies))
+        subs = {}
+        for ph, b in zip(placeholders, self.bodies):
+            subs[ph.m] = sp.sympify(b.m)
+            subs.update(zip(ph.c, map(sp.sympify, b.c)))
+            subs.update(zip(ph.J, map(sp.sympify, b.J)))
+        self._grad_a = [g.xreplace(subs) for g in grad_a]
+        self._grad_alpha = [g.xreplace(subs) for g in grad_alpha]
+        self.inertia = SpatialInertia(inertia.m.xreplace(subs), tuple(e.xreplace(subs) for e in inertia.h),
+                                      tuple(e.xreplace(subs) for e in inertia.I))
 
     @property
     def is_empty(self):
@@ -68,6 +77,20 @@ class LinkGibbs:
             tuple(g.xreplace(subs) for g in self._grad_a),
             tuple(g.xreplace(subs) for g in self._grad_alpha),
         )
+
+
+@functools.lru_cache(maxsize=None)
+def _generic_gibbs(n: int):
+    """Placeholder bodies, gradients of their Gibbs function (``dS/da_O``, ``dS/dalpha``) and spatial inertia."""
+    placeholders = [RigidBody(sp.Symbol(f"_m{k}", real=True), sp.symbols(f"_c{k}x _c{k}y _c{k}z", real=True),
+                              sp.symbols(" ".join(f"_J{k}{e}" for e in ("xx", "yy", "zz", "xy", "xz", "yz")), real=True))
+                    for k in range(n)]
+    S = sp.Add(*(b.gibbs(_A, _ALPHA, _W) for b in placeholders))
+    # factor_terms: d(m/2 a.a)/da is m/2 (2 a_x ...); the 2s would cost a product each
+    grad_a = [sp.factor_terms(sp.diff(S, x)) for x in _A]
+    grad_alpha = [sp.factor_terms(sp.diff(S, x)) for x in _ALPHA]
+    H = [[sp.expand(sp.diff(g, y)) for y in (*_A, *_ALPHA)] for g in (*grad_a, *grad_alpha)]
+    return placeholders, grad_a, grad_alpha, _inertia_from_hessian(H)
 
 
 def _inertia_from_hessian(H) -> SpatialInertia:
