@@ -237,3 +237,36 @@ def test_importing_build_does_not_import_sympy(tmp_path):
         cwd=tmp_path,
     )
     assert out.strip() == "ok"
+
+
+def test_a_damaged_library_is_rebuilt_not_opened(cache):
+    sources = adder_sources("adder_damaged")
+    first = compile_adder("adder_damaged", sources)
+    library = first.directory / f"adder_damaged{build.LIBRARY_SUFFIX}"
+    good = library.read_bytes()
+    for damage in (good[:1000], b"", b"garbage" * 100):  # an interrupted copy, an emptied file, another file
+        # a new file put in its place (this process still maps the old one: writing into it would crash us)
+        (library.parent / "damage.tmp").write_bytes(damage)
+        os.replace(library.parent / "damage.tmp", library)
+        messages = []
+        again = compile_adder("adder_damaged", sources, progress=messages.append)
+        assert again.directory == first.directory
+        assert any(m.startswith("replacing the damaged cache entry") for m in messages), messages
+        assert library.read_bytes() == good
+        assert again.add(2.0, 0.5) == 2.5
+    assert leftovers(cache) == []
+
+
+def test_a_damaged_model_in_the_cache_heals_in_a_new_process(cache, tmp_path):
+    code = (
+        "import appell\n"
+        "spec = {'name': 'heal_probe', 'link': [{'name': 'a', 'joint': 'R', 'front_length': 0.3,"
+        " 'body': {'mass': 1.0, 'com': [0.15, 0.0, 0.0]}}]}\n"
+        "m = appell.build(spec)\n"
+        "print(m.module_file)\n"
+        "print(m.rhs(0.0, m.x0)[1])\n"
+    )
+    first = run_python(code, cache, cwd=tmp_path).split()
+    Path(first[0]).write_bytes(Path(first[0]).read_bytes()[:1000])
+    second = run_python(code, cache, cwd=tmp_path).split()
+    assert second == first  # rebuilt into the same entry, same numbers

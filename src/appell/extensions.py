@@ -166,8 +166,28 @@ def _library_file(directory: Path, module_name: str) -> Path:
     return directory / f"{module_name}{LIBRARY_SUFFIX}"
 
 
+def _file_sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
 def _is_complete(directory: Path, module_name: str) -> bool:
-    return (directory / _COMPLETE).is_file() and _library_file(directory, module_name).is_file()
+    """A finished build whose library is byte for byte what the build wrote.
+
+    The ``complete`` marker holds the build key and the library's SHA-256; a
+    library truncated or overwritten since (an interrupted copy, a full disk)
+    is not complete, so it is rebuilt instead of being opened (``dlopen`` of a
+    truncated file can kill the process).
+    """
+    marker, library = directory / _COMPLETE, _library_file(directory, module_name)
+    try:
+        recorded = marker.read_text(encoding="utf-8").split()
+        return len(recorded) == 2 and library.is_file() and _file_sha256(library) == recorded[1]
+    except (OSError, UnicodeDecodeError):
+        return False
 
 
 def open_library(path, module_name: str):
@@ -249,6 +269,7 @@ def _build_into(tmp: Path, module_name: str, sources: dict[str, str], key: str, 
     link = _run([*cc, "-shared", "-o", library.name, *(f"{_OBJ_DIR}/{n[:-2]}.o" for n in units), "-lm"], tmp,
                 "linking", module_name)
     shutil.rmtree(objdir, ignore_errors=True)
+    digest = _file_sha256(library)
     seconds = time.perf_counter() - start
     info = {
         "module": module_name,
@@ -257,6 +278,7 @@ def _build_into(tmp: Path, module_name: str, sources: dict[str, str], key: str, 
         "compile_args": list(COMPILE_ARGS),
         "sources": sorted(sources),
         "library": library.name,
+        "library_sha256": digest,
         "jobs": jobs,
         "seconds": round(seconds, 3),
         "compile_seconds": round(compiled_at - start, 3),
@@ -264,7 +286,7 @@ def _build_into(tmp: Path, module_name: str, sources: dict[str, str], key: str, 
     }
     (tmp / _BUILD_JSON).write_text(json.dumps(info, indent=2) + "\n", encoding="utf-8")
     (tmp / "build.log").write_text("".join(logs[n] for n in units) + link, encoding="utf-8")
-    (tmp / _COMPLETE).write_text(key + "\n", encoding="utf-8")
+    (tmp / _COMPLETE).write_text(f"{key}\n{digest}\n", encoding="utf-8")
     return info
 
 
@@ -333,7 +355,8 @@ def _build_locked(root, tag, target, module_name, sources, key, say, jobs) -> No
             start = time.perf_counter()
             _build_into(tmp, module_name, sources, key, jobs, say)
             if target.exists() and not _is_complete(target, module_name):
-                shutil.rmtree(target)  # a damaged entry (marker removed by hand, ...)
+                say(f"replacing the damaged cache entry {target}")
+                shutil.rmtree(target)  # a damaged entry (marker removed by hand, library truncated, ...)
             try:
                 os.replace(tmp, target)
             except OSError:
@@ -358,7 +381,7 @@ def load_built(module_name: str, directory: Path):
         if not _is_complete(directory, module_name):
             raise BuildError(f"{directory} holds no complete build of {module_name}")
         module = open_library(_library_file(directory, module_name), module_name)
-        key = (directory / _COMPLETE).read_text(encoding="utf-8").strip()
+        key = (directory / _COMPLETE).read_text(encoding="utf-8").split()[0]
         _LOADED[(module_name, key)] = module
         return module
 
