@@ -24,7 +24,7 @@ Profile codes and their data (``appell.drive.pack_profile`` writes them):
 offset), 5 table (n, t[n+1], then the cubic coefficients c0[n] .. c3[n] of
 ``sum c_k (t - t_i)^(3-k)``), 6 Python callable.
 """
-from libc.math cimport sin, cos
+from libc.math cimport sin, cos, sqrt, fabs, ceil, pow, nextafter, isfinite, INFINITY
 from cpython.pycapsule cimport PyCapsule_GetPointer
 cimport numpy as cnp
 import numpy as np
@@ -38,6 +38,38 @@ cdef double PI = 3.14159265358979323846
 
 LAW_PID = 0
 LAW_COMPUTED_TORQUE = 1
+
+
+cdef void _tableau(double A[6][5], double B[6], double C[6], double E[7], double P[7][4]) noexcept nogil:
+    """Dormand–Prince 5(4): the coefficients of scipy's RK45, dense output with Shampine's c_6."""
+    cdef int i, j
+    for i in range(6):
+        for j in range(5):
+            A[i][j] = 0.0
+    C[0] = 0.0; C[1] = 1.0 / 5.0; C[2] = 3.0 / 10.0; C[3] = 4.0 / 5.0; C[4] = 8.0 / 9.0; C[5] = 1.0
+    A[1][0] = 1.0 / 5.0
+    A[2][0] = 3.0 / 40.0; A[2][1] = 9.0 / 40.0
+    A[3][0] = 44.0 / 45.0; A[3][1] = -56.0 / 15.0; A[3][2] = 32.0 / 9.0
+    A[4][0] = 19372.0 / 6561.0; A[4][1] = -25360.0 / 2187.0; A[4][2] = 64448.0 / 6561.0; A[4][3] = -212.0 / 729.0
+    A[5][0] = 9017.0 / 3168.0; A[5][1] = -355.0 / 33.0; A[5][2] = 46732.0 / 5247.0; A[5][3] = 49.0 / 176.0
+    A[5][4] = -5103.0 / 18656.0
+    B[0] = 35.0 / 384.0; B[1] = 0.0; B[2] = 500.0 / 1113.0; B[3] = 125.0 / 192.0; B[4] = -2187.0 / 6784.0
+    B[5] = 11.0 / 84.0
+    E[0] = -71.0 / 57600.0; E[1] = 0.0; E[2] = 71.0 / 16695.0; E[3] = -71.0 / 1920.0; E[4] = 17253.0 / 339200.0
+    E[5] = -22.0 / 525.0; E[6] = 1.0 / 40.0
+    P[0][0] = 1.0; P[0][1] = -8048581381.0 / 2820520608.0; P[0][2] = 8663915743.0 / 2820520608.0
+    P[0][3] = -12715105075.0 / 11282082432.0
+    P[1][0] = 0.0; P[1][1] = 0.0; P[1][2] = 0.0; P[1][3] = 0.0
+    P[2][0] = 0.0; P[2][1] = 131558114200.0 / 32700410799.0; P[2][2] = -68118460800.0 / 10900136933.0
+    P[2][3] = 87487479700.0 / 32700410799.0
+    P[3][0] = 0.0; P[3][1] = -1754552775.0 / 470086768.0; P[3][2] = 14199869525.0 / 1410260304.0
+    P[3][3] = -10690763975.0 / 1880347072.0
+    P[4][0] = 0.0; P[4][1] = 127303824393.0 / 49829197408.0; P[4][2] = -318862633887.0 / 49829197408.0
+    P[4][3] = 701980252875.0 / 199316789632.0
+    P[5][0] = 0.0; P[5][1] = -282668133.0 / 205662961.0; P[5][2] = 2019193451.0 / 616988883.0
+    P[5][3] = -1453857185.0 / 822651844.0
+    P[6][0] = 0.0; P[6][1] = 40617522.0 / 29380423.0; P[6][2] = -110615467.0 / 29380423.0
+    P[6][3] = 69997945.0 / 29380423.0
 
 
 cdef void _eval(int kind, const double *c, double t, double *out) noexcept nogil:
@@ -129,6 +161,7 @@ cdef class Drive:
     cdef int[::1] law, measure, act, zslot, joint_of_motor, rigid_zero, ct_motor
     cdef double[::1] kp, ki, kd
     cdef readonly object capsule_owner
+    cdef readonly long nfev  # rhs evaluations so far
 
     def __init__(self, capsules, int nq, int npr, p, kind, offset, data, list callables,
                  law, measure, act, zslot, kp, ki, kd, joint_of_motor, rigid_zero, ct_motor):
@@ -228,8 +261,27 @@ cdef class Drive:
                     self.u[self.act[k]] += v
         return 0
 
-    def __call__(self, double t, s):
+    cdef int _deriv(self, double t, double *s, double *o) except -1:
+        """``o = d/dt [x, z]`` at ``(t, s)``: inputs and controllers, the model's rhs, the PID errors."""
         cdef int nq = self.nq, k, rc
+        cdef double big = 0.0
+        self._inputs(t, s, s + 2 * nq)
+        rc = self.rhs(t, s, &self.pr[0], &self.p[0], &self.u[0], o)
+        self.nfev += 1
+        if rc:
+            for k in range(2 * nq + self.nz):
+                big = max(big, fabs(s[k]))
+            raise FloatingPointError(
+                f"mass matrix is not positive definite (pivot {rc}) at t={t}, largest |state| "
+                f"{big:.3g}: the integration has most likely diverged; use a stiff "
+                "method (Radau, BDF, LSODA) or tighter tolerances")
+        for k in range(self.nc):
+            if self.zslot[k] >= 0:
+                o[2 * nq + self.zslot[k]] = self.err[k]
+        return 0
+
+    def __call__(self, double t, s):
+        cdef int nq = self.nq
         cdef Py_ssize_t n = 2 * nq + self.nz
         cdef cnp.ndarray arr
         if cnp.PyArray_Check(s) and cnp.PyArray_TYPE(<cnp.ndarray>s) == cnp.NPY_DOUBLE \
@@ -244,17 +296,191 @@ cdef class Drive:
         cdef cnp.ndarray out = cnp.PyArray_EMPTY(1, dims, cnp.NPY_DOUBLE, 0)
         cdef double *sv = <double *>cnp.PyArray_DATA(arr) if n else &self.x[0]
         cdef double *o = <double *>cnp.PyArray_DATA(out) if n else &self.x[0]
-        self._inputs(t, sv, sv + 2 * nq)
-        rc = self.rhs(t, sv, &self.pr[0], &self.p[0], &self.u[0], o)
-        if rc:
-            raise FloatingPointError(
-                f"mass matrix is not positive definite (pivot {rc}) at t={t}, largest |state| "
-                f"{np.max(np.abs(arr)):.3g}: the integration has most likely diverged; use a stiff "
-                "method (Radau, BDF, LSODA) or tighter tolerances")
-        for k in range(self.nc):
-            if self.zslot[k] >= 0:
-                o[2 * nq + self.zslot[k]] = self.err[k]
+        self._deriv(t, sv, o)
         return out
+
+    # -- integrators in C ---------------------------------------------------------
+    def rk4(self, double t0, double t1, s0, double dt, t_eval=None):
+        """Classical Runge–Kutta of order 4 with fixed step ``dt``, the last step shortened to end at
+        ``t1``, in C. Returns ``(t, s)``: at every step, or at ``t_eval`` (ascending, within
+        ``[t0, t1]``) by cubic Hermite interpolation of the steps. ``nfev`` counts the calls."""
+        cdef Py_ssize_t n = 2 * self.nq + self.nz, i, k, m = 0, j = 0
+        cdef long nsteps = max(<long>ceil((t1 - t0) / dt - 1e-9), 1)
+        cdef double t, tn, h, sx, h00, h10, h01, h11
+        cdef double[::1] x = np.array(s0, dtype=float), xn = np.empty(n), k1 = np.empty(n), k2 = np.empty(n)
+        cdef double[::1] k3 = np.empty(n), k4 = np.empty(n), tmp = np.empty(n), fn = np.empty(n)
+        cdef double[::1] te
+        cdef double[:, ::1] out
+        dense = t_eval is not None
+        if dense:
+            te = np.ascontiguousarray(t_eval, dtype=float)
+            m = te.shape[0]
+        else:
+            te = np.minimum(t0 + dt * np.arange(nsteps + 1), t1)
+            m = nsteps + 1
+        result = np.empty((m, n))
+        out = result
+        self._deriv(t0, &x[0], &k1[0])
+        for k in range(nsteps):
+            t = min(t0 + dt * k, t1)
+            tn = min(t0 + dt * (k + 1), t1)
+            h = tn - t
+            for i in range(n):
+                tmp[i] = x[i] + h / 2 * k1[i]
+            self._deriv(t + h / 2, &tmp[0], &k2[0])
+            for i in range(n):
+                tmp[i] = x[i] + h / 2 * k2[i]
+            self._deriv(t + h / 2, &tmp[0], &k3[0])
+            for i in range(n):
+                tmp[i] = x[i] + h * k3[i]
+            self._deriv(t + h, &tmp[0], &k4[0])
+            for i in range(n):
+                xn[i] = x[i] + h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i])
+                if not isfinite(xn[i]):
+                    raise FloatingPointError(f"RK4 diverged at t={tn:.6g}; take a smaller dt (now {dt:g} s)")
+            self._deriv(tn, &xn[0], &fn[0])
+            if dense:
+                while j < m and te[j] <= tn:
+                    sx = (te[j] - t) / h
+                    h00 = (2 * sx - 3) * sx * sx + 1
+                    h10 = ((sx - 2) * sx + 1) * sx
+                    h01 = (3 - 2 * sx) * sx * sx
+                    h11 = (sx - 1) * sx * sx
+                    for i in range(n):
+                        out[j, i] = h00 * x[i] + h10 * h * k1[i] + h01 * xn[i] + h11 * h * fn[i]
+                    j += 1
+            else:
+                out[k, :] = x
+            x[:] = xn
+            k1[:] = fn
+        if not dense:
+            out[nsteps, :] = x
+        return np.asarray(te).copy(), result
+
+    def dopri5(self, double t0, double t1, s0, double rtol, atol, t_eval, double max_step=INFINITY,
+               double first_step=0.0):
+        """Dormand–Prince 5(4) with adaptive steps and its quartic dense output, in C: the algorithm of
+        scipy's ``RK45`` (same tableau, error norm, step control and first step), so the two agree to
+        round-off. Returns ``(t_eval, s, stats)`` with ``steps`` and ``rejected`` in ``stats``."""
+        cdef Py_ssize_t n = 2 * self.nq + self.nz, i, k, st, m, j = 0
+        cdef double t = t0, t_new, h, h_abs, min_step, err, sc, d0, d1, d2, h0, h1, xx, factor
+        cdef double px, px2, px3, px4
+        cdef bint accepted, rejected
+        cdef long steps = 0, nrejected = 0
+        cdef double[::1] y = np.array(s0, dtype=float), y_new = np.empty(n), tmp = np.empty(n)
+        cdef double[::1] at = np.broadcast_to(np.asarray(atol, dtype=float), (n,)).copy()
+        cdef double[:, ::1] K = np.zeros((7, n))
+        cdef double[::1] te = np.ascontiguousarray(t_eval, dtype=float)
+        m = te.shape[0]
+        result = np.empty((m, n))
+        cdef double[:, ::1] out = result
+        cdef double A[6][5]
+        cdef double B[6]
+        cdef double C[6]
+        cdef double E[7]
+        cdef double P[7][4]
+        _tableau(A, B, C, E, P)
+        self._deriv(t, &y[0], &K[0, 0])
+        if first_step > 0:
+            h_abs = first_step
+        else:  # scipy.integrate._ivp.common.select_initial_step, order 4
+            d0 = 0.0
+            d1 = 0.0
+            for i in range(n):
+                sc = at[i] + fabs(y[i]) * rtol
+                d0 += (y[i] / sc) ** 2
+                d1 += (K[0, i] / sc) ** 2
+            d0 = sqrt(d0 / n)
+            d1 = sqrt(d1 / n)
+            h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
+            h0 = min(h0, fabs(t1 - t0))
+            for i in range(n):
+                tmp[i] = y[i] + h0 * K[0, i]
+            self._deriv(t0 + h0, &tmp[0], &K[1, 0])
+            d2 = 0.0
+            for i in range(n):
+                sc = at[i] + fabs(y[i]) * rtol
+                d2 += ((K[1, i] - K[0, i]) / sc) ** 2
+            d2 = sqrt(d2 / n) / h0
+            if d1 <= 1e-15 and d2 <= 1e-15:
+                h1 = max(1e-6, h0 * 1e-3)
+            else:
+                h1 = pow(0.01 / max(d1, d2), 1.0 / 5.0)
+            h_abs = min(100 * h0, h1, fabs(t1 - t0), max_step)
+        while j < m and te[j] <= t0:  # output at the start
+            out[j, :] = y
+            j += 1
+        while t < t1:
+            min_step = 10 * fabs(nextafter(t, INFINITY) - t)
+            if h_abs > max_step:
+                h_abs = max_step
+            elif h_abs < min_step:
+                h_abs = min_step
+            accepted = False
+            rejected = False
+            while not accepted:
+                if h_abs < min_step:
+                    raise FloatingPointError(f"dopri5: the step size became too small at t={t:.6g}; the model "
+                                             "is stiff or has diverged: use method='Radau' or 'LSODA'")
+                t_new = t + h_abs
+                if t_new > t1:
+                    t_new = t1
+                h = t_new - t
+                h_abs = fabs(h)
+                for st in range(1, 6):
+                    for i in range(n):
+                        xx = 0.0
+                        for k in range(st):
+                            xx += K[k, i] * A[st][k]
+                        tmp[i] = y[i] + xx * h
+                    self._deriv(t + C[st] * h, &tmp[0], &K[st, 0])
+                for i in range(n):
+                    xx = 0.0
+                    for k in range(6):
+                        xx += K[k, i] * B[k]
+                    y_new[i] = y[i] + h * xx
+                self._deriv(t + h, &y_new[0], &K[6, 0])
+                err = 0.0
+                for i in range(n):
+                    xx = 0.0
+                    for k in range(7):
+                        xx += K[k, i] * E[k]
+                    sc = at[i] + max(fabs(y[i]), fabs(y_new[i])) * rtol
+                    err += (xx * h / sc) ** 2
+                err = sqrt(err / n) if n else 0.0
+                if err < 1:
+                    factor = 10.0 if err == 0 else min(10.0, 0.9 * pow(err, -0.2))
+                    if rejected:
+                        factor = min(1.0, factor)
+                    h_abs *= factor
+                    accepted = True
+                else:
+                    if not isfinite(err):
+                        raise FloatingPointError(f"dopri5: the state became infinite or NaN after t={t:.6g}; "
+                                                 "the integration has diverged")
+                    h_abs *= max(0.2, 0.9 * pow(err, -0.2))
+                    rejected = True
+                    nrejected += 1
+            steps += 1
+            while j < m and te[j] <= t_new:  # the dense output of this step
+                px = (te[j] - t) / h
+                px2 = px * px
+                px3 = px2 * px
+                px4 = px3 * px
+                for i in range(n):
+                    xx = 0.0
+                    for k in range(7):
+                        xx += K[k, i] * (P[k][0] * px + P[k][1] * px2 + P[k][2] * px3 + P[k][3] * px4)
+                    out[j, i] = y[i] + h * xx
+                j += 1
+            t = t_new
+            y[:] = y_new
+            K[0, :] = K[6, :]
+        return np.asarray(te).copy(), result, {"steps": steps, "rejected": nrejected}
+
+    def reset_count(self):
+        """Set :attr:`nfev` to zero."""
+        self.nfev = 0
 
     def inputs(self, double t, s):
         """``(pr, u)``: prescribed values and the generalised forces the drive applies at ``(t, s)``."""

@@ -1,4 +1,10 @@
-"""Time integration of a built model: scipy's ``solve_ivp`` or a fixed-step RK4."""
+"""Time integration of a built model: integrators in C (``"rk4"``, ``"dopri5"``) or scipy's ``solve_ivp``.
+
+The C integrators (:meth:`appell._drive.Drive.rk4`, :meth:`~appell._drive.Drive.dopri5`) step the
+C drive (prescribed motions, inputs, controllers and the model's rhs) with no Python between
+steps; ``"dopri5"`` is scipy's ``RK45`` algorithm (tableau, error norm, step control, first
+step, dense output), so it gives the same trajectory to round-off, faster.
+"""
 
 from __future__ import annotations
 
@@ -11,6 +17,7 @@ from .errors import AppellError
 from .results import Result
 
 SCIPY_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+C_METHODS = ("rk4", "dopri5")
 
 
 def _rhs_function(model, p, inputs, controllers):
@@ -65,18 +72,34 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
     Python, without controllers). ``controllers`` replaces the spec's ``[[controller]]``
     tables (a list of :class:`appell.Controller`, ``[]`` for open loop); prescribed
     motions, input profiles and controllers are evaluated in C (:mod:`appell._drive`).
-    ``method`` is any ``solve_ivp`` method or ``"RK4"`` (fixed step ``dt``, s).
-    Output at ``t_eval``, or ``samples`` evenly spaced times (default 501, or every
-    RK4 step when ``dt`` is given and neither is). Other ``options`` go to ``solve_ivp``.
+    ``method`` is ``"rk4"`` (fixed step ``dt``, s; also spelled ``"RK4"``) or ``"dopri5"``
+    (adaptive, ``rtol``/``atol`` as in ``solve_ivp``, options ``max_step`` and ``first_step``),
+    both in C, or any ``solve_ivp`` method. Output at ``t_eval``, or ``samples`` evenly spaced
+    times (default 501, or every RK4 step when ``dt`` is given and neither is). Other
+    ``options`` go to ``solve_ivp``. ``result.stats`` has ``nfev`` and ``seconds`` (and
+    ``steps``, ``rejected`` for the C integrators, ``njev`` for scipy's).
     """
-    t_span = tuple(float(t) for t in t_span)
-    if len(t_span) != 2 or not t_span[1] > t_span[0]:
-        raise AppellError(f"t_span: expected (t0, t1) with t1 > t0, got {t_span}")
+    try:
+        t_span = tuple(float(t) for t in t_span)
+    except TypeError:
+        raise AppellError(f"t_span: expected (t0, t1), got {t_span!r}") from None
+    if len(t_span) != 2 or not np.all(np.isfinite(t_span)) or not t_span[1] > t_span[0]:
+        raise AppellError(f"t_span: expected finite (t0, t1) with t1 > t0, got {t_span}")
+    if samples is not None and (int(samples) != samples or samples < 2):
+        raise AppellError(f"samples: expected a whole number of at least 2 (the start and the end), got {samples!r}")
+    if dt is not None and not (np.isfinite(dt) and 0 < dt <= t_span[1] - t_span[0]):
+        raise AppellError(f"dt: expected a step with 0 < dt <= t1 - t0 = {t_span[1] - t_span[0]:g} s, got {dt!r}")
+    rk4_method = isinstance(method, str) and method.lower() == "rk4"
     x0 = model.x0.copy() if x0 is None else np.asarray(x0, dtype=float)
     if x0.shape != (len(model.x_names),):
         raise AppellError(f"x0: expected {len(model.x_names)} values over model.x_names, got shape {x0.shape}")
-    if t_eval is None and (samples is not None or method != "RK4" or dt is None):
-        t_eval = np.linspace(*t_span, samples or 501)
+    if t_eval is None and (samples is not None or not rk4_method or dt is None):
+        t_eval = np.linspace(*t_span, int(samples or 501))
+    if t_eval is not None:
+        t_eval = np.asarray(t_eval, dtype=float)
+        if t_eval.ndim != 1 or not len(t_eval) or np.any(np.diff(t_eval) < 0) \
+                or t_eval[0] < t_span[0] or t_eval[-1] > t_span[1]:
+            raise AppellError(f"t_eval: expected ascending times within t_span {t_span}")
     f, drive = _rhs_function(model, p, inputs, controllers)
     nz = drive.nz if drive is not None else 0
     x0 = np.concatenate([x0, np.zeros(nz)])
@@ -84,9 +107,24 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
     if not model.q_names:  # everything prescribed: the motion is known, nothing to integrate
         t, x = np.asarray(t_eval, float), np.zeros((len(t_eval), nz))
         stats = {"nfev": 0}
-    elif method == "RK4":
+    elif rk4_method and drive is not None:
+        drive.reset_count()
+        t, x = drive.rk4(*t_span, x0, dt or 1e-3, t_eval)
+        stats = {"nfev": int(drive.nfev), "steps": max(int(np.ceil((t_span[1] - t_span[0]) / (dt or 1e-3) - 1e-9)), 1)}
+    elif rk4_method:  # a Python u(t, x): the same steps in Python
         t, x = rk4(f, t_span, x0, dt or 1e-3, t_eval)
         stats = {"nfev": 4 * int(np.ceil((t_span[1] - t_span[0]) / (dt or 1e-3)))}
+    elif method == "dopri5":
+        if drive is None:
+            raise AppellError("method 'dopri5' runs in C on the spec's profiles and controllers; with a Python "
+                              "u(t, x) use method='RK45' (the same algorithm in scipy)")
+        unknown = sorted(set(options) - {"max_step", "first_step"})
+        if unknown:
+            raise AppellError(f"method 'dopri5' takes the options max_step and first_step, not {unknown}")
+        drive.reset_count()
+        t, x, counts = drive.dopri5(*t_span, x0, rtol, atol, t_eval, max_step=options.get("max_step", np.inf),
+                                    first_step=options.get("first_step") or 0.0)
+        stats = {"nfev": int(drive.nfev), **counts, "njev": 0}
     elif method in SCIPY_METHODS or isinstance(method, type):
         sol = solve_ivp(f, t_span, x0, method=method, t_eval=t_eval, rtol=rtol, atol=atol, **options)
         if not sol.success:
@@ -94,7 +132,8 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
         t, x = sol.t, sol.y.T
         stats = {"nfev": int(sol.nfev), "njev": int(sol.njev), "message": sol.message}
     else:
-        raise AppellError(f"method {method!r} is not known; use one of {', '.join(SCIPY_METHODS)} or 'RK4'")
+        raise AppellError(f"method {method!r} is not known; use 'rk4' or 'dopri5' (in C) or one of "
+                          f"{', '.join(SCIPY_METHODS)} (scipy)")
     stats["seconds"] = time.perf_counter() - start
     if progress:
         progress(f"integrated {t_span[1] - t_span[0]:g} s in {stats['seconds']:.2f} s ({stats['nfev']} rhs calls)")

@@ -1,0 +1,110 @@
+"""The integrators in C (appell._drive: ``rk4``, ``dopri5``) against scipy and known solutions."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import appell
+from appell.errors import AppellError
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "examples"
+
+
+@pytest.fixture(scope="module")
+def presets():
+    # shipped compiled: a rigid arm with a prescribed slide and inputs, a flexible boom with a
+    # prescribed extension and a torque, and the Korayem arm (flexible links, backlash, friction, PID)
+    return {name: appell.build(EXAMPLES / f"{name}.toml")
+            for name in ("two_link_rp", "rotating_extending_link", "korayem2017_two_link")}
+
+
+def _rel(a, b):
+    return float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300))
+
+
+@pytest.mark.parametrize("name, t_end", [("two_link_rp", 1.0), ("rotating_extending_link", 0.5),
+                                         ("korayem2017_two_link", 0.3)])
+def test_dopri5_is_scipys_rk45_in_c(presets, name, t_end):
+    model = presets[name]
+    kw = dict(rtol=1e-10, atol=1e-12, samples=61)
+    ours = appell.simulate(model, (0.0, t_end), method="dopri5", **kw)
+    ref = appell.simulate(model, (0.0, t_end), method="RK45", **kw)
+    assert _rel(ours.x, ref.x) < 1e-8
+    if ref.z.size:  # the PID integrals too
+        assert _rel(ours.z, ref.z) < 1e-8
+    # the same algorithm: the same steps, up to a decision flipped by round-off
+    assert abs(ours.stats["nfev"] - ref.stats["nfev"]) <= 0.01 * ref.stats["nfev"] + 12
+    assert ours.stats["steps"] > 0 and ours.stats["rejected"] >= 0
+
+
+def test_rk4_in_c_takes_the_steps_of_the_python_rk4(presets):
+    from appell.simulate import rk4
+
+    model = presets["rotating_extending_link"]
+    drive = model.drive()
+    x0 = model.x0
+    t_eval = np.linspace(0.0, 0.4, 23)
+    t_c, x_c = drive.rk4(0.0, 0.4, x0, 3e-3, t_eval)
+    t_py, x_py = rk4(drive, (0.0, 0.4), x0, 3e-3, t_eval)
+    assert _rel(x_c, x_py) < 1e-12
+    t_c, x_c = drive.rk4(0.0, 0.4, x0, 3e-3)  # every step, the last one shortened to end at 0.4
+    t_py, x_py = rk4(drive, (0.0, 0.4), x0, 3e-3)
+    np.testing.assert_array_equal(t_c, t_py)
+    assert t_c[-1] == 0.4 and _rel(x_c, x_py) < 1e-12
+
+
+def test_rk4_is_of_order_four(presets):
+    model = presets["two_link_rp"]
+    ref = appell.simulate(model, (0.0, 0.5), method="dopri5", rtol=1e-13, atol=1e-14, samples=2).x[-1]
+    errors = [np.max(np.abs(appell.simulate(model, (0.0, 0.5), method="rk4", dt=dt, samples=2).x[-1] - ref))
+              for dt in (0.02, 0.01, 0.005)]
+    ratios = [errors[0] / errors[1], errors[1] / errors[2]]
+    assert all(12 < r < 20 for r in ratios), (errors, ratios)  # 2^4 = 16
+
+
+@pytest.fixture(scope="module")
+def two_inertia(tmp_path_factory):
+    """A slide (mass m) driven through a spring K by a motor (reflected inertia n^2 J): the twist
+    delta = eta_motor - eta oscillates as delta0 cos(omega t), omega^2 = K (1/(n^2 J) + 1/m)."""
+    m, J, n, K, delta0 = 2.0, 1e-5, 100.0, 400.0, 0.01
+    spec = {
+        "name": "two_inertia_dopri5", "gravity": [0.0, 0.0, 0.0],
+        "link": [{"name": "slide", "joint": "P", "prismatic": {"mode": "free"}, "front_length": 0.1,
+                  "body": {"mass": m},
+                  "transmission": {"prismatic": {"rotor_inertia": J, "gear_ratio": n, "stiffness": K,
+                                                 "motor_initial": delta0}}}],
+    }
+    omega = math.sqrt(K * (1 / (n * n * J) + 1 / m))
+    return appell.build(spec), omega, delta0
+
+
+def test_dopri5_meets_its_tolerance_on_a_known_solution(two_inertia):
+    model, omega, delta0 = two_inertia
+    t_end = 5 * 2 * math.pi / omega
+    i_m, i_l = model.q_names.index("slide.eta_motor"), model.q_names.index("slide.eta")
+    for rtol, bound in ((1e-6, 1e-4), (1e-10, 1e-8)):
+        r = appell.simulate(model, (0.0, t_end), method="dopri5", rtol=rtol, atol=1e-14, samples=400)
+        delta = r.x[:, i_m] - r.x[:, i_l]
+        exact = delta0 * np.cos(omega * r.t)
+        assert np.max(np.abs(delta - exact)) < bound * delta0, rtol
+
+
+def test_bad_integration_arguments_are_refused(presets):
+    model = presets["two_link_rp"]
+    for kw, what in ((dict(t_span=(0.0, math.inf)), "t_span"), (dict(t_span=(1.0, 0.5)), "t_span"),
+                     (dict(t_span=(0.0, 1.0), method="rk4", dt=-0.1), "dt"),
+                     (dict(t_span=(0.0, 1.0), method="rk4", dt=0.0), "dt"),
+                     (dict(t_span=(0.0, 1.0), method="rk4", dt=5.0), "dt"),
+                     (dict(t_span=(0.0, 1.0), samples=1), "samples"),
+                     (dict(t_span=(0.0, 1.0), samples=0), "samples"),
+                     (dict(t_span=(0.0, 1.0), t_eval=[0.5, 0.2]), "t_eval"),
+                     (dict(t_span=(0.0, 1.0), t_eval=[0.0, 2.0]), "t_eval"),
+                     (dict(t_span=(0.0, 1.0), method="dopri5", inputs=lambda t, x: np.zeros(2)), "dopri5"),
+                     (dict(t_span=(0.0, 1.0), method="dopri5", dense_output=True), "dopri5"),
+                     (dict(t_span=(0.0, 1.0), method="euler"), "rk4")):
+        span = kw.pop("t_span")
+        with pytest.raises(AppellError, match=what):
+            appell.simulate(model, span, **kw)
