@@ -8,7 +8,8 @@ cache (``derive_s``, ``emit_s``, ``compile_s``, their sum ``build_s``), reports
 the peak resident memory of the compiler processes (``cc_peak_MB``, the
 largest child's, from ``getrusage``) and of this process, the number of
 translation units, and the median time of one call of the compiled ``rhs``
-through the generic wrapper at a seeded random state (``rhs_us``). ``--parts``
+through the generic wrapper at a seeded random state (``rhs_us``). Peak memory is the largest
+since the process started: run one case per process for per-case figures. ``--parts``
 sets the operations of one part function
 (:data:`appell.codegen.emit.PART_OPS`; 0 gives one function per output,
 as before the cut), ``--jobs`` the parallel compile. Cases: ``slide4`` (one
