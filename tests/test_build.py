@@ -270,3 +270,41 @@ def test_a_damaged_model_in_the_cache_heals_in_a_new_process(cache, tmp_path):
     Path(first[0]).write_bytes(Path(first[0]).read_bytes()[:1000])
     second = run_python(code, cache, cwd=tmp_path).split()
     assert second == first  # rebuilt into the same entry, same numbers
+
+
+_RACE_SPEC = {"name": "derive_race", "link": [{"name": "a", "joint": "R", "front_length": 0.3,
+                                              "body": {"mass": 1.0, "com": [0.15, 0.0, 0.0]}},
+                                             {"name": "b", "joint": "P", "front_length": 0.2,
+                                              "body": {"mass": 0.5, "com": [0.1, 0.0, 0.0]}}]}
+
+
+def _model_in_child(cache_root, barrier, queue):
+    os.environ["APPELL_CACHE"] = cache_root
+    import appell
+
+    messages = []
+    barrier.wait()
+    model = appell.build(_RACE_SPEC, progress=messages.append)
+    queue.put((float(model.rhs(0.0, model.x0)[2]), sum(m.startswith("deriving") for m in messages)))
+
+
+def test_concurrent_builders_of_a_new_model_derive_it_once(cache):
+    ctx = multiprocessing.get_context("spawn")
+    barrier, queue = ctx.Barrier(3), ctx.Queue()
+    procs = [ctx.Process(target=_model_in_child, args=(str(cache), barrier, queue)) for _ in range(3)]
+    for p in procs:
+        p.start()
+    results = [queue.get(timeout=300) for _ in procs]
+    for p in procs:
+        p.join(timeout=60)
+        assert p.exitcode == 0
+    assert len({r[0] for r in results}) == 1
+    assert sorted(r[1] for r in results) == [0, 0, 1]  # one derived; the others waited and loaded its build
+
+
+def test_a_cache_path_that_is_a_file_is_a_clear_error(tmp_path, monkeypatch):
+    path = tmp_path / "not_a_dir"
+    path.write_text("")
+    monkeypatch.setenv("APPELL_CACHE", str(path))
+    with pytest.raises(BuildError, match=r"is a file, not a directory; point APPELL_CACHE"):
+        build.cache_dir()

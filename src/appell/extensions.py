@@ -75,7 +75,18 @@ def cache_dir() -> Path:
     env = os.environ.get("APPELL_CACHE")
     path = Path(env) if env else Path.home() / ".cache" / "appell"
     path = path.expanduser().absolute()
-    path.mkdir(parents=True, exist_ok=True)
+    origin = "$APPELL_CACHE" if env else "the default cache (~/.cache/appell; set APPELL_CACHE to move it)"
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise BuildError(f"the model cache {path} ({origin}) is a file, not a directory; point APPELL_CACHE "
+                         "at a directory (it is created if missing)") from None
+    except OSError as exc:
+        raise BuildError(f"the model cache {path} ({origin}) cannot be created: {exc.strerror}; point "
+                         "APPELL_CACHE at a directory you can write") from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise BuildError(f"the model cache {path} ({origin}) is not writable; point APPELL_CACHE at a "
+                         "directory you can write") from None
     return path
 
 

@@ -118,14 +118,36 @@ def build(spec, formulation: str = "gibbs-appell", *, progress=None, jobs=None) 
     if module is None:
         module = _load_indexed(name, mid)
     if module is None:
+        module = _derive_and_compile(spec, formulation, name, mid, progress, jobs)
+    return Model(module, spec, formulation)
+
+
+def _derive_and_compile(spec, formulation, name, mid, progress, jobs):
+    """Derive, emit and compile under a lock keyed by the model id, so processes that build the
+    same new model at once derive it once: the others wait, then load what the first built."""
+    from filelock import FileLock, Timeout
+
+    say = progress or (lambda message: None)
+    index = _index_path(name, mid)
+    index.parent.mkdir(parents=True, exist_ok=True)
+    lock = FileLock(str(index.with_suffix(".lock")))
+    try:
+        lock.acquire(timeout=0)
+    except Timeout:
+        say(f"waiting for another process deriving {name} ...")
+        lock.acquire()
+    try:
+        module = _load_indexed(name, mid)
+        if module is not None:
+            return module
         files, _ = generate_sources(spec, formulation, progress)
         module = compile_module(name, files, progress=progress, jobs=jobs)
-        index = _index_path(name, mid)
-        index.parent.mkdir(parents=True, exist_ok=True)
         tmp = index.with_suffix(f".{os.getpid()}.tmp")
         tmp.write_text(json.dumps({"module": name, "directory": str(Path(module.path).parent)}))
         os.replace(tmp, index)
-    return Model(module, spec, formulation)
+        return module
+    finally:
+        lock.release()
 
 
 class Model:
