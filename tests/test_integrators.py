@@ -104,7 +104,13 @@ def test_bad_integration_arguments_are_refused(presets):
                      (dict(t_span=(0.0, 1.0), t_eval=[0.0, 2.0]), "t_eval"),
                      (dict(t_span=(0.0, 1.0), method="dopri5", inputs=lambda t, x: np.zeros(2)), "dopri5"),
                      (dict(t_span=(0.0, 1.0), method="dopri5", dense_output=True), "dopri5"),
-                     (dict(t_span=(0.0, 1.0), method="euler"), "rk4")):
+                     (dict(t_span=(0.0, 1.0), method="euler"), "rk4"),
+                     (dict(t_span=(0.0, 1.0), x0=[np.nan, 0.0, 0.0, 0.0]), "x0"),
+                     (dict(t_span=(0.0, 1.0), x0=[1j, 0.0, 0.0, 0.0]), "x0"),
+                     (dict(t_span=(0.0, 1.0), rtol=-1.0), "rtol"),
+                     (dict(t_span=(0.0, 1.0), atol=np.inf), "atol"),
+                     (dict(t_span=(0.0, 1.0), p={"arm.payload_mass": -1.0}), "arm.payload_mass"),
+                     (dict(t_span=(0.0, 1.0), p={"gravity_z": -np.inf}), "gravity_z")):
         span = kw.pop("t_span")
         with pytest.raises(AppellError, match=what):
             appell.simulate(model, span, **kw)

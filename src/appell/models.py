@@ -150,6 +150,49 @@ def _derive_and_compile(spec, formulation, name, mid, progress, jobs):
         lock.release()
 
 
+#: parameter name endings (after the link's name) and the bound the spec puts on them: (lower, strict)
+_LOWER_BOUNDS = (
+    ("_backlash_stiffness", 0.0, False), ("_backlash_half_width", 0.0, False),
+    ("_gear_ratio", 0.0, True), ("_stiffness", 0.0, True), ("_stribeck_velocity", 0.0, True),
+    ("_exponent", 0.0, True), ("_rotor_inertia", 0.0, False), ("_damping", 0.0, False),
+    ("_coulomb", 0.0, False), ("_static", 0.0, False), ("_viscous", 0.0, False),
+    ("_regularization", 0.0, False),
+    (".mass", 0.0, False), (".payload_mass", 0.0, False), (".density", 0.0, False),
+    (".youngs_modulus", 0.0, False), (".shear_modulus", 0.0, False), (".shear_coefficient", 0.0, False),
+    (".area", 0.0, False), (".Iy", 0.0, False), (".Iz", 0.0, False), (".length", 0.0, False),
+    (".front_length", 0.0, False), (".kelvin_voigt", 0.0, False), (".air", 0.0, False),
+)
+
+
+def param_lower_bound(name: str):
+    """``(lower, strict)`` the spec puts on the parameter ``name``, or None (any finite number)."""
+    if "[" in name:  # shape integrals and tip values, computed by appell
+        return None
+    for ending, lower, strict in _LOWER_BOUNDS:
+        if name.endswith(ending):
+            return lower, strict
+    return None
+
+
+def _bounds(names):
+    """Arrays ``(lower, strict)`` over ``names`` (``-inf`` where any finite number goes)."""
+    bounds = [param_lower_bound(n) or (-np.inf, False) for n in names]
+    return np.array([b[0] for b in bounds]), np.array([b[1] for b in bounds], dtype=bool)
+
+
+def _check_params(names, values, lower, strict):
+    """Refuse a non-finite or out-of-range parameter value, naming the first."""
+    bad = ~np.isfinite(values) | (values < lower) | (strict & (values == lower))
+    if not bad.any():
+        return
+    k = int(np.argmax(bad))
+    name, x = names[k], values[k]
+    if not np.isfinite(x):
+        raise SpecError(f"p[{name!r}]: {x} is not a finite number; give a finite number")
+    op = ">" if strict[k] else ">="
+    raise SpecError(f"p[{name!r}]: must be {op} {lower[k]:g}, got {x:g}; give a value {op} {lower[k]:g}")
+
+
 class Model:
     """A compiled model: dynamics functions with names, defaults and the spec's motions.
 
@@ -185,6 +228,7 @@ class Model:
         self.module_file = compiled.path
         self._p = np.array([self.default_params[n] for n in self.param_names], dtype=float)
         self._param_index = {n: k for k, n in enumerate(self.param_names)}
+        self._bounds = _bounds(self.param_names)
         coords = {f"{spec.links[i].name}.{kind}": c for i, kind, c in spec.coordinates()}
         for link in spec.links:  # a flexible transmission's motor takes its joint's input
             for part, kind in PART_KIND.items():
@@ -215,7 +259,10 @@ class Model:
 
     # -- arguments -------------------------------------------------------------
     def params(self, p=None) -> np.ndarray:
-        """The parameter vector for ``p`` (``None``, dict of overrides, or full vector)."""
+        """The parameter vector for ``p`` (``None``, dict of overrides, or full vector), checked as
+        the spec's values are: finite, and masses, moduli, lengths, stiffnesses ... not negative
+        (:func:`param_lower_bound`). ``model.rhs(t, x, p)`` with a ready float64 vector skips
+        this check (it is the hot path); :func:`appell.simulate` always makes it."""
         if p is None:
             return self._p
         if isinstance(p, dict):
@@ -224,11 +271,20 @@ class Model:
                 raise KeyError(f"unknown parameter(s) {unknown}; the model's parameters are model.param_names")
             out = self._p.copy()
             for k, v in p.items():
-                out[self.layout.param_index[k]] = v
+                try:
+                    out[self._param_index[k]] = v
+                except (TypeError, ValueError):
+                    raise SpecError(f"p[{k!r}]: expected a number, got {type(v).__name__} {v!r}") from None
+            _check_params(self.param_names, out, *self._bounds)
             return out
-        out = np.ascontiguousarray(p, dtype=float)
+        try:
+            out = np.ascontiguousarray(p, dtype=float)
+        except (TypeError, ValueError):
+            raise SpecError(f"p: expected {self._p.size} numbers over model.param_names, got {type(p).__name__}") \
+                from None
         if out.shape != self._p.shape:
             raise ValueError(f"p: expected {self._p.size} values (model.param_names), got shape {out.shape}")
+        _check_params(self.param_names, out, *self._bounds)
         return out
 
     def prescribed(self, t) -> np.ndarray:

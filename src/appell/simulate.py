@@ -90,9 +90,22 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
     if dt is not None and not (np.isfinite(dt) and 0 < dt <= t_span[1] - t_span[0]):
         raise AppellError(f"dt: expected a step with 0 < dt <= t1 - t0 = {t_span[1] - t_span[0]:g} s, got {dt!r}")
     rk4_method = isinstance(method, str) and method.lower() == "rk4"
-    x0 = model.x0.copy() if x0 is None else np.asarray(x0, dtype=float)
+    if x0 is None:
+        x0 = model.x0.copy()
+    else:
+        raw = np.asarray(x0)
+        if np.iscomplexobj(raw) or raw.dtype.kind not in "biuf":
+            raise AppellError(f"x0: expected real numbers over model.x_names, got {raw.dtype} values")
+        x0 = raw.astype(float)
     if x0.shape != (len(model.x_names),):
         raise AppellError(f"x0: expected {len(model.x_names)} values over model.x_names, got shape {x0.shape}")
+    if not np.all(np.isfinite(x0)):
+        bad = model.x_names[int(np.argmax(~np.isfinite(x0)))]
+        raise AppellError(f"x0: {bad} is {x0[model.x_names.index(bad)]}; give finite initial values")
+    for name, value in (("rtol", rtol), ("atol", atol)):
+        if not np.all(np.isfinite(value)) or np.any(np.asarray(value) <= 0):
+            raise AppellError(f"{name}: expected a finite tolerance > 0, got {value!r}")
+    model.params(p)  # overrides are checked like the spec's values before anything runs
     if t_eval is None and (samples is not None or not rk4_method or dt is None):
         t_eval = np.linspace(*t_span, int(samples or 501))
     if t_eval is not None:
