@@ -308,3 +308,21 @@ def test_a_cache_path_that_is_a_file_is_a_clear_error(tmp_path, monkeypatch):
     monkeypatch.setenv("APPELL_CACHE", str(path))
     with pytest.raises(BuildError, match=r"is a file, not a directory; point APPELL_CACHE"):
         build.cache_dir()
+
+
+def _fake_compiler(tmp_path, body):
+    script = tmp_path / "fake-cc"
+    script.write_text("#!/bin/sh\n" + body + "\n")
+    script.chmod(0o755)
+    return str(script)
+
+
+@pytest.mark.skipif(os.name == "nt", reason="a POSIX shell script stands in for the compiler")
+def test_a_killed_or_silent_compiler_is_reported_as_such(cache, tmp_path, monkeypatch):
+    monkeypatch.setenv("CC", _fake_compiler(tmp_path, 'case "$*" in *--version*) exit 0;; esac\nkill -9 $$'))
+    with pytest.raises(BuildError, match="stopped by signal 9"):
+        compile_adder("adder_killed", adder_sources("adder_killed"))
+    monkeypatch.setenv("CC", _fake_compiler(tmp_path, "exit 1"))  # CC=false
+    with pytest.raises(BuildError, match="failed without saying why; check that CC"):
+        compile_adder("adder_silent", adder_sources("adder_silent"))
+    assert leftovers(cache) == []

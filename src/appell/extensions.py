@@ -95,12 +95,12 @@ def tool_versions() -> dict[str, str]:
     compiler's identity, the platform and appell's version."""
     from appell import __version__
 
-    return {"compiler": _compiler_identity(), "platform": sysconfig.get_platform(), "appell": __version__}
+    return {"compiler": _compiler_identity(tuple(_compiler_command())), "platform": sysconfig.get_platform(),
+            "appell": __version__}
 
 
 @functools.lru_cache(maxsize=None)
-def _compiler_identity() -> str:
-    cc = _compiler_command()
+def _compiler_identity(cc: tuple) -> str:
     try:
         out = subprocess.run([*cc, "--version"], capture_output=True, text=True, timeout=30, stdin=subprocess.DEVNULL)
         first = (out.stdout or out.stderr).strip().splitlines()
@@ -231,6 +231,9 @@ def _run(cmd: list[str], workdir: Path, what: str, module_name: str) -> str:
         if proc.returncode < 0:
             hint = (f"the compiler was stopped by signal {-proc.returncode} (killed, perhaps out of memory); "
                     "try again with fewer jobs (`appell build --jobs 1`)")
+        elif not (proc.stdout or "").strip():
+            hint = (f"the compiler {cmd[0]!r} failed without saying why; check that CC names a working C "
+                    "compiler (`cc --version`)")
         else:
             hint = ("the C compiler rejected the sources (its messages are in .log); for C that appell "
                     "generated this is a bug in the code generator, please report it with the log")
