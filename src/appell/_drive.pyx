@@ -40,6 +40,10 @@ LAW_PID = 0
 LAW_COMPUTED_TORQUE = 1
 
 
+class LeftCollar(Exception):
+    """A watched prismatic coordinate left its bounds (see :meth:`Drive.set_limits`)."""
+
+
 cdef void _tableau(double A[6][5], double B[6], double C[6], double E[7], double P[7][4]) noexcept nogil:
     """Dormand–Prince 5(4): the coefficients of scipy's RK45, dense output with Shampine's c_6."""
     cdef int i, j
@@ -162,6 +166,12 @@ cdef class Drive:
     cdef double[::1] kp, ki, kd
     cdef readonly object capsule_owner
     cdef readonly long nfev  # rhs evaluations so far
+    # watched prismatic coordinates: state index, bounds, strict lower bound
+    cdef int nlim
+    cdef int[::1] lim_index, lim_strict
+    cdef double[::1] lim_lower, lim_upper
+    cdef readonly int left_which  # the watched coordinate that left, or -1
+    cdef readonly double left_t, left_value
 
     def __init__(self, capsules, int nq, int npr, p, kind, offset, data, list callables,
                  law, measure, act, zslot, kp, ki, kd, joint_of_motor, rigid_zero, ct_motor):
@@ -193,6 +203,35 @@ cdef class Drive:
         self.joint_of_motor = np.ascontiguousarray(np.append(joint_of_motor, -1), dtype=np.intc)
         self.rigid_zero = np.ascontiguousarray(np.append(rigid_zero, 0), dtype=np.intc)
         self.ct_motor = np.ascontiguousarray(np.append(ct_motor, -1), dtype=np.intc)
+        self.set_limits([], [], [], [])
+
+    def set_limits(self, index, lower, upper, strict):
+        """Watch the states ``index``: ``lower < s <= upper`` (``lower <= s`` where ``strict`` is 0).
+        The integrators stop when a watched state leaves its bounds (see ``left_which``)."""
+        self.nlim = len(index)
+        self.lim_index = np.ascontiguousarray(np.append(index, 0), dtype=np.intc)
+        self.lim_strict = np.ascontiguousarray(np.append(strict, 0), dtype=np.intc)
+        self.lim_lower = np.ascontiguousarray(np.append(lower, 0.0), dtype=float)
+        self.lim_upper = np.ascontiguousarray(np.append(upper, 0.0), dtype=float)
+        self.left_which = -1
+
+    cdef int _outside(self, const double *s) noexcept:
+        """The first watched coordinate outside its bounds at ``s``, or -1."""
+        cdef int k
+        cdef double v
+        for k in range(self.nlim):
+            v = s[self.lim_index[k]]
+            if not (v <= self.lim_upper[k]) or not (v > self.lim_lower[k] if self.lim_strict[k]
+                                                    else v >= self.lim_lower[k]):
+                return k
+        return -1
+
+    cdef int _check_limits(self, double t, const double *s) except -1:
+        cdef int k = self._outside(s)
+        if k >= 0:
+            self.left_which, self.left_t, self.left_value = k, t, s[self.lim_index[k]]
+            raise LeftCollar(k)
+        return 0
 
     cdef int _profile(self, int k, double t, double *out) except -1:
         cdef int kd = self.kind[k]
@@ -269,6 +308,7 @@ cdef class Drive:
         rc = self.rhs(t, s, &self.pr[0], &self.p[0], &self.u[0], o)
         self.nfev += 1
         if rc:
+            self._check_limits(t, s)
             for k in range(2 * nq + self.nz):
                 big = max(big, fabs(s[k]))
             raise FloatingPointError(
@@ -320,39 +360,47 @@ cdef class Drive:
             m = nsteps + 1
         result = np.empty((m, n))
         out = result
-        self._deriv(t0, &x[0], &k1[0])
-        for k in range(nsteps):
-            t = min(t0 + dt * k, t1)
-            tn = min(t0 + dt * (k + 1), t1)
-            h = tn - t
-            for i in range(n):
-                tmp[i] = x[i] + h / 2 * k1[i]
-            self._deriv(t + h / 2, &tmp[0], &k2[0])
-            for i in range(n):
-                tmp[i] = x[i] + h / 2 * k2[i]
-            self._deriv(t + h / 2, &tmp[0], &k3[0])
-            for i in range(n):
-                tmp[i] = x[i] + h * k3[i]
-            self._deriv(t + h, &tmp[0], &k4[0])
-            for i in range(n):
-                xn[i] = x[i] + h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i])
-                if not isfinite(xn[i]):
-                    raise FloatingPointError(f"RK4 diverged at t={tn:.6g}; take a smaller dt (now {dt:g} s)")
-            self._deriv(tn, &xn[0], &fn[0])
-            if dense:
-                while j < m and te[j] <= tn:
-                    sx = (te[j] - t) / h
-                    h00 = (2 * sx - 3) * sx * sx + 1
-                    h10 = ((sx - 2) * sx + 1) * sx
-                    h01 = (3 - 2 * sx) * sx * sx
-                    h11 = (sx - 1) * sx * sx
-                    for i in range(n):
-                        out[j, i] = h00 * x[i] + h10 * h * k1[i] + h01 * xn[i] + h11 * h * fn[i]
-                    j += 1
-            else:
-                out[k, :] = x
-            x[:] = xn
-            k1[:] = fn
+        self.left_which = -1
+        k = 0
+        try:
+            self._check_limits(t0, &x[0])
+            self._deriv(t0, &x[0], &k1[0])
+            for k in range(nsteps):
+                if not dense:
+                    out[k, :] = x
+                t = min(t0 + dt * k, t1)
+                tn = min(t0 + dt * (k + 1), t1)
+                h = tn - t
+                for i in range(n):
+                    tmp[i] = x[i] + h / 2 * k1[i]
+                self._deriv(t + h / 2, &tmp[0], &k2[0])
+                for i in range(n):
+                    tmp[i] = x[i] + h / 2 * k2[i]
+                self._deriv(t + h / 2, &tmp[0], &k3[0])
+                for i in range(n):
+                    tmp[i] = x[i] + h * k3[i]
+                self._deriv(t + h, &tmp[0], &k4[0])
+                for i in range(n):
+                    xn[i] = x[i] + h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i])
+                    if not isfinite(xn[i]):
+                        raise FloatingPointError(f"RK4 diverged at t={tn:.6g}; take a smaller dt (now {dt:g} s)")
+                self._check_limits(tn, &xn[0])
+                self._deriv(tn, &xn[0], &fn[0])
+                if dense:
+                    while j < m and te[j] <= tn:
+                        sx = (te[j] - t) / h
+                        h00 = (2 * sx - 3) * sx * sx + 1
+                        h10 = ((sx - 2) * sx + 1) * sx
+                        h01 = (3 - 2 * sx) * sx * sx
+                        h11 = (sx - 1) * sx * sx
+                        for i in range(n):
+                            out[j, i] = h00 * x[i] + h10 * h * k1[i] + h01 * xn[i] + h11 * h * fn[i]
+                        j += 1
+                x[:] = xn
+                k1[:] = fn
+        except LeftCollar:  # the run up to the last output before the watched coordinate left
+            keep = j if dense else k + (1 if self.left_t > t0 else 0)
+            return np.asarray(te)[:keep].copy(), result[:keep]
         if not dense:
             out[nsteps, :] = x
         return np.asarray(te).copy(), result
@@ -380,102 +428,108 @@ cdef class Drive:
         cdef double E[7]
         cdef double P[7][4]
         _tableau(A, B, C, E, P)
-        self._deriv(t, &y[0], &K[0, 0])
-        if first_step > 0:
-            h_abs = first_step
-        else:  # scipy.integrate._ivp.common.select_initial_step, order 4
-            d0 = 0.0
-            d1 = 0.0
-            for i in range(n):
-                sc = at[i] + fabs(y[i]) * rtol
-                d0 += (y[i] / sc) ** 2
-                d1 += (K[0, i] / sc) ** 2
-            d0 = sqrt(d0 / n)
-            d1 = sqrt(d1 / n)
-            h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
-            h0 = min(h0, fabs(t1 - t0))
-            for i in range(n):
-                tmp[i] = y[i] + h0 * K[0, i]
-            self._deriv(t0 + h0, &tmp[0], &K[1, 0])
-            d2 = 0.0
-            for i in range(n):
-                sc = at[i] + fabs(y[i]) * rtol
-                d2 += ((K[1, i] - K[0, i]) / sc) ** 2
-            d2 = sqrt(d2 / n) / h0
-            if d1 <= 1e-15 and d2 <= 1e-15:
-                h1 = max(1e-6, h0 * 1e-3)
-            else:
-                h1 = pow(0.01 / max(d1, d2), 1.0 / 5.0)
-            h_abs = min(100 * h0, h1, fabs(t1 - t0), max_step)
-        while j < m and te[j] <= t0:  # output at the start
-            out[j, :] = y
-            j += 1
-        while t < t1:
-            min_step = 10 * fabs(nextafter(t, INFINITY) - t)
-            if h_abs > max_step:
-                h_abs = max_step
-            elif h_abs < min_step:
-                h_abs = min_step
-            accepted = False
-            rejected = False
-            while not accepted:
-                if h_abs < min_step:
-                    raise FloatingPointError(f"dopri5: the step size became too small at t={t:.6g}; the model "
-                                             "is stiff or has diverged: use method='Radau' or 'LSODA'")
-                t_new = t + h_abs
-                if t_new > t1:
-                    t_new = t1
-                h = t_new - t
-                h_abs = fabs(h)
-                for st in range(1, 6):
+        self.left_which = -1
+        try:
+            self._check_limits(t, &y[0])
+            self._deriv(t, &y[0], &K[0, 0])
+            if first_step > 0:
+                h_abs = first_step
+            else:  # scipy.integrate._ivp.common.select_initial_step, order 4
+                d0 = 0.0
+                d1 = 0.0
+                for i in range(n):
+                    sc = at[i] + fabs(y[i]) * rtol
+                    d0 += (y[i] / sc) ** 2
+                    d1 += (K[0, i] / sc) ** 2
+                d0 = sqrt(d0 / n)
+                d1 = sqrt(d1 / n)
+                h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
+                h0 = min(h0, fabs(t1 - t0))
+                for i in range(n):
+                    tmp[i] = y[i] + h0 * K[0, i]
+                self._deriv(t0 + h0, &tmp[0], &K[1, 0])
+                d2 = 0.0
+                for i in range(n):
+                    sc = at[i] + fabs(y[i]) * rtol
+                    d2 += ((K[1, i] - K[0, i]) / sc) ** 2
+                d2 = sqrt(d2 / n) / h0
+                if d1 <= 1e-15 and d2 <= 1e-15:
+                    h1 = max(1e-6, h0 * 1e-3)
+                else:
+                    h1 = pow(0.01 / max(d1, d2), 1.0 / 5.0)
+                h_abs = min(100 * h0, h1, fabs(t1 - t0), max_step)
+            while j < m and te[j] <= t0:  # output at the start
+                out[j, :] = y
+                j += 1
+            while t < t1:
+                min_step = 10 * fabs(nextafter(t, INFINITY) - t)
+                if h_abs > max_step:
+                    h_abs = max_step
+                elif h_abs < min_step:
+                    h_abs = min_step
+                accepted = False
+                rejected = False
+                while not accepted:
+                    if h_abs < min_step:
+                        raise FloatingPointError(f"dopri5: the step size became too small at t={t:.6g}; the model "
+                                                 "is stiff or has diverged: use method='Radau' or 'LSODA'")
+                    t_new = t + h_abs
+                    if t_new > t1:
+                        t_new = t1
+                    h = t_new - t
+                    h_abs = fabs(h)
+                    for st in range(1, 6):
+                        for i in range(n):
+                            xx = 0.0
+                            for k in range(st):
+                                xx += K[k, i] * A[st][k]
+                            tmp[i] = y[i] + xx * h
+                        self._deriv(t + C[st] * h, &tmp[0], &K[st, 0])
                     for i in range(n):
                         xx = 0.0
-                        for k in range(st):
-                            xx += K[k, i] * A[st][k]
-                        tmp[i] = y[i] + xx * h
-                    self._deriv(t + C[st] * h, &tmp[0], &K[st, 0])
-                for i in range(n):
-                    xx = 0.0
-                    for k in range(6):
-                        xx += K[k, i] * B[k]
-                    y_new[i] = y[i] + h * xx
-                self._deriv(t + h, &y_new[0], &K[6, 0])
-                err = 0.0
-                for i in range(n):
-                    xx = 0.0
-                    for k in range(7):
-                        xx += K[k, i] * E[k]
-                    sc = at[i] + max(fabs(y[i]), fabs(y_new[i])) * rtol
-                    err += (xx * h / sc) ** 2
-                err = sqrt(err / n) if n else 0.0
-                if err < 1:
-                    factor = 10.0 if err == 0 else min(10.0, 0.9 * pow(err, -0.2))
-                    if rejected:
-                        factor = min(1.0, factor)
-                    h_abs *= factor
-                    accepted = True
-                else:
-                    if not isfinite(err):
-                        raise FloatingPointError(f"dopri5: the state became infinite or NaN after t={t:.6g}; "
-                                                 "the integration has diverged")
-                    h_abs *= max(0.2, 0.9 * pow(err, -0.2))
-                    rejected = True
-                    nrejected += 1
-            steps += 1
-            while j < m and te[j] <= t_new:  # the dense output of this step
-                px = (te[j] - t) / h
-                px2 = px * px
-                px3 = px2 * px
-                px4 = px3 * px
-                for i in range(n):
-                    xx = 0.0
-                    for k in range(7):
-                        xx += K[k, i] * (P[k][0] * px + P[k][1] * px2 + P[k][2] * px3 + P[k][3] * px4)
-                    out[j, i] = y[i] + h * xx
-                j += 1
-            t = t_new
-            y[:] = y_new
-            K[0, :] = K[6, :]
+                        for k in range(6):
+                            xx += K[k, i] * B[k]
+                        y_new[i] = y[i] + h * xx
+                    self._deriv(t + h, &y_new[0], &K[6, 0])
+                    err = 0.0
+                    for i in range(n):
+                        xx = 0.0
+                        for k in range(7):
+                            xx += K[k, i] * E[k]
+                        sc = at[i] + max(fabs(y[i]), fabs(y_new[i])) * rtol
+                        err += (xx * h / sc) ** 2
+                    err = sqrt(err / n) if n else 0.0
+                    if err < 1:
+                        factor = 10.0 if err == 0 else min(10.0, 0.9 * pow(err, -0.2))
+                        if rejected:
+                            factor = min(1.0, factor)
+                        h_abs *= factor
+                        accepted = True
+                    else:
+                        if not isfinite(err):
+                            raise FloatingPointError(f"dopri5: the state became infinite or NaN after t={t:.6g}; "
+                                                     "the integration has diverged")
+                        h_abs *= max(0.2, 0.9 * pow(err, -0.2))
+                        rejected = True
+                        nrejected += 1
+                steps += 1
+                self._check_limits(t_new, &y_new[0])
+                while j < m and te[j] <= t_new:  # the dense output of this step
+                    px = (te[j] - t) / h
+                    px2 = px * px
+                    px3 = px2 * px
+                    px4 = px3 * px
+                    for i in range(n):
+                        xx = 0.0
+                        for k in range(7):
+                            xx += K[k, i] * (P[k][0] * px + P[k][1] * px2 + P[k][2] * px3 + P[k][3] * px4)
+                        out[j, i] = y[i] + h * xx
+                    j += 1
+                t = t_new
+                y[:] = y_new
+                K[0, :] = K[6, :]
+        except LeftCollar:  # the run up to the last output before the watched coordinate left
+            return np.asarray(te)[:j].copy(), result[:j], {"steps": steps, "rejected": nrejected}
         return np.asarray(te).copy(), result, {"steps": steps, "rejected": nrejected}
 
     def reset_count(self):

@@ -14,6 +14,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from .errors import AppellError
+from .limits import MotionLimitError, check_prescribed, free_limits
 from .results import Result
 
 SCIPY_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
@@ -105,7 +106,8 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
     for name, value in (("rtol", rtol), ("atol", atol)):
         if not np.all(np.isfinite(value)) or np.any(np.asarray(value) <= 0):
             raise AppellError(f"{name}: expected a finite tolerance > 0, got {value!r}")
-    model.params(p)  # overrides are checked like the spec's values before anything runs
+    pvec = model.params(p)  # overrides are checked like the spec's values before anything runs
+    check_prescribed(model, pvec, t_span)  # a prescribed slide may not leave its collar
     if t_eval is None and (samples is not None or not rk4_method or dt is None):
         t_eval = np.linspace(*t_span, int(samples or 501))
     if t_eval is not None:
@@ -116,6 +118,15 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
     f, drive = _rhs_function(model, p, inputs, controllers)
     nz = drive.nz if drive is not None else 0
     x0 = np.concatenate([x0, np.zeros(nz)])
+    # free slides are watched: a run whose beam leaves its collar stops there
+    watch, lower, upper, strict, limits = free_limits(model, pvec)
+    if drive is not None:
+        drive.set_limits(watch, lower, upper, strict)
+    for k, i in enumerate(watch):
+        if limits[k].violated(x0[i]):
+            raise AppellError(f"x0: {limits[k].describe(x0[i])}; start inside the collar")
+    events = [_limit_event(i, bound, side) for i, lo, hi in zip(watch, lower, upper)
+              for bound, side in ((lo, 1.0), (hi, -1.0))]
     start = time.perf_counter()
     if not model.q_names:  # everything prescribed: the motion is known, nothing to integrate
         t, x = np.asarray(t_eval, float), np.zeros((len(t_eval), nz))
@@ -139,11 +150,29 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
                                     first_step=options.get("first_step") or 0.0)
         stats = {"nfev": int(drive.nfev), **counts, "njev": 0}
     elif method in SCIPY_METHODS or isinstance(method, type):
-        sol = solve_ivp(f, t_span, x0, method=method, t_eval=t_eval, rtol=rtol, atol=atol, **options)
+        if events:
+            options = dict(options, events=events + list(np.atleast_1d(options.get("events", []))))
+        try:
+            sol = solve_ivp(f, t_span, x0, method=method, t_eval=t_eval, rtol=rtol, atol=atol, **options)
+        except Exception as exc:
+            if drive is not None and drive.left_which >= 0:  # the rhs failed because a slide left its collar
+                k = drive.left_which
+                raise MotionLimitError(f"{limits[k].describe(drive.left_value)} at t = {drive.left_t:.6g} s; "
+                                       "the run stopped there", None, drive.left_t, limits[k].name) from exc
+            raise
         if not sol.success:
             raise AppellError(f"integration failed at t={sol.t[-1]:.6g}: {sol.message}")
         t, x = sol.t, sol.y.T
         stats = {"nfev": int(sol.nfev), "njev": int(sol.njev), "message": sol.message}
+        if sol.status == 1 and events:  # a limit event ended the run
+            hit = next(k for k, te in enumerate(sol.t_events[: len(events)]) if len(te))
+            t_hit = float(sol.t_events[hit][0])
+            value = float(sol.y_events[hit][0][watch[hit // 2]])
+            result = Result(model, t, x[:, : len(x0) - nz], pvec, stats, drive=drive, z=x[:, len(x0) - nz:],
+                            u=inputs if drive is None else None)
+            raise MotionLimitError(f"{limits[hit // 2].describe(value)} at t = {t_hit:.6g} s; the run stopped "
+                                   "there (the error's .result holds it up to then)", result, t_hit,
+                                   limits[hit // 2].name)
     else:
         raise AppellError(f"method {method!r} is not known; use 'rk4' or 'dopri5' (in C) or one of "
                           f"{', '.join(SCIPY_METHODS)} (scipy)")
@@ -151,4 +180,20 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
     if progress:
         progress(f"integrated {t_span[1] - t_span[0]:g} s in {stats['seconds']:.2f} s ({stats['nfev']} rhs calls)")
     u = inputs if drive is None else None
-    return Result(model, t, x[:, : len(x0) - nz], model.params(p), stats, drive=drive, z=x[:, len(x0) - nz :], u=u)
+    result = Result(model, t, x[:, : len(x0) - nz], pvec, stats, drive=drive, z=x[:, len(x0) - nz :], u=u)
+    if drive is not None and drive.left_which >= 0:  # a C integrator stopped at a limit
+        k = drive.left_which
+        raise MotionLimitError(f"{limits[k].describe(drive.left_value)} by t = {drive.left_t:.6g} s (the end of "
+                               "the first step outside); the run stopped there (the error's .result holds it up "
+                               "to then)", result, drive.left_t, limits[k].name)
+    return result
+
+
+def _limit_event(index: int, bound: float, side: float):
+    """A terminal event when state ``index`` crosses ``bound`` (``side`` +1: from above, -1: from below)."""
+    def event(t, s):
+        return side * (s[index] - bound)
+
+    event.terminal = True
+    event.direction = -1.0
+    return event
