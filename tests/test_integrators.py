@@ -114,3 +114,16 @@ def test_bad_integration_arguments_are_refused(presets):
         span = kw.pop("t_span")
         with pytest.raises(AppellError, match=what):
             appell.simulate(model, span, **kw)
+
+
+@pytest.mark.parametrize("method", ["dopri5", "RK45", "rk4"])
+def test_a_failing_rhs_says_why(presets, method):
+    model = presets["rotating_extending_link"]
+    massless = {"boom.density": 0.0, "boom.payload_mass": 0.0, "boom.payload_Ixx": 0.0, "boom.payload_Iyy": 0.0,
+                "boom.payload_Izz": 0.0}
+    kw = {"dt": 1e-3} if method == "rk4" else {}
+    with pytest.raises(FloatingPointError, match=r"singular at the start \(t=0, at boom.q\): that coordinate moves no"):
+        appell.simulate(model, (0.0, 0.1), method=method, p=massless, **kw)
+    nan_torque = {"boom.q": appell.FromCallable(lambda t: (math.nan if t > 0.05 else 0.0, 0.0, 0.0))}
+    with pytest.raises(FloatingPointError, match=r"the input on boom.q is nan at t=0.05"):
+        appell.simulate(model, (0.0, 0.1), method=method, inputs=nan_torque, **kw)

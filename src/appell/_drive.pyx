@@ -165,6 +165,7 @@ cdef class Drive:
     cdef int[::1] law, measure, act, zslot, joint_of_motor, rigid_zero, ct_motor
     cdef double[::1] kp, ki, kd
     cdef readonly object capsule_owner
+    cdef readonly tuple names, pnames
     cdef readonly long nfev  # rhs evaluations so far
     # watched prismatic coordinates: state index, bounds, strict lower bound
     cdef int nlim
@@ -204,6 +205,7 @@ cdef class Drive:
         self.rigid_zero = np.ascontiguousarray(np.append(rigid_zero, 0), dtype=np.intc)
         self.ct_motor = np.ascontiguousarray(np.append(ct_motor, -1), dtype=np.intc)
         self.set_limits([], [], [], [])
+        self.names, self.pnames = (), ()
 
     def set_limits(self, index, lower, upper, strict):
         """Watch the states ``index``: ``lower < s <= upper`` (``lower <= s`` where ``strict`` is 0).
@@ -298,7 +300,27 @@ cdef class Drive:
                     if self.ct_motor[k] >= 0:
                         v += self.tau[self.ct_motor[k]]
                     self.u[self.act[k]] += v
+        for k in range(nq):
+            if not isfinite(self.u[k]):
+                raise FloatingPointError(f"the input on {self._name(k)} is {self.u[k]} at t={t:.6g}: an input "
+                                         "profile, a Python input function or a controller gave a non-finite "
+                                         "value")
+        for k in range(3 * npr):
+            if not isfinite(self.pr[k]):
+                raise FloatingPointError(f"the prescribed motion of {self._pname(k % npr)} is {self.pr[k]} at "
+                                         f"t={t:.6g}: its profile gave a non-finite value")
         return 0
+
+    def set_names(self, q_names, prescribed_names):
+        """Coordinate names for the messages."""
+        self.names = tuple(q_names)
+        self.pnames = tuple(prescribed_names)
+
+    def _name(self, int k):
+        return self.names[k] if k < len(self.names) else f"coordinate {k}"
+
+    def _pname(self, int k):
+        return self.pnames[k] if k < len(self.pnames) else f"prescribed coordinate {k}"
 
     cdef int _deriv(self, double t, double *s, double *o) except -1:
         """``o = d/dt [x, z]`` at ``(t, s)``: inputs and controllers, the model's rhs, the PID errors."""
@@ -310,10 +332,20 @@ cdef class Drive:
         if rc:
             self._check_limits(t, s)
             for k in range(2 * nq + self.nz):
+                if not isfinite(s[k]):
+                    raise FloatingPointError(
+                        f"the state is not finite at t={t:.6g} ({self._name(k % nq) if k < 2 * nq else 'a PID integral'}"
+                        f" = {s[k]}): the integration has diverged; use a stiff method (Radau, LSODA) or tighter "
+                        "tolerances")
                 big = max(big, fabs(s[k]))
+            if self.nfev == 1:
+                raise FloatingPointError(
+                    f"the mass matrix is singular at the start (t={t:.6g}, at {self._name(rc - 1)}): that "
+                    "coordinate moves no mass or inertia with these parameters; give its link mass "
+                    "(or a payload), or make the coordinate prescribed or locked")
             raise FloatingPointError(
-                f"mass matrix is not positive definite (pivot {rc}) at t={t}, largest |state| "
-                f"{big:.3g}: the integration has most likely diverged; use a stiff "
+                f"mass matrix is not positive definite (pivot {rc}, {self._name(rc - 1)}) at t={t}, largest "
+                f"|state| {big:.3g}: the integration has most likely diverged; use a stiff "
                 "method (Radau, BDF, LSODA) or tighter tolerances")
         for k in range(self.nc):
             if self.zslot[k] >= 0:

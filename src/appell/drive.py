@@ -84,11 +84,13 @@ def make_drive(model, p=None, inputs=None, controllers=None):
     rigid_zero = [int(coords[n].kind not in joint_kinds and not n.endswith("_motor")) for n in model.q_names]
     joint_of_motor = [q.get(n[: -len("_motor")], -1) if n.endswith("_motor") else -1 for n in model.q_names]
     try:
-        return _drive.Drive(model._c.capsules(), len(model.q_names), len(model.prescribed_names),
-                            model.params(p), kinds, offsets, data, callables, law, measure, act, zslot,
-                            kp, ki, kd, joint_of_motor, rigid_zero, ct_motor)
+        drive = _drive.Drive(model._c.capsules(), len(model.q_names), len(model.prescribed_names),
+                             model.params(p), kinds, offsets, data, callables, law, measure, act, zslot,
+                             kp, ki, kd, joint_of_motor, rigid_zero, ct_motor)
     except AttributeError as exc:  # a module compiled before the drive existed
         raise AppellError(f"{model.module_file} has no C drive interface; rebuild it ({exc})") from None
+    drive.set_names(model.q_names, model.prescribed_names)
+    return drive
 
 
 __all__ = ["make_drive", "pack_profile"]
