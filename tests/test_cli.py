@@ -69,3 +69,28 @@ def test_modes_lists_the_linearised_frequencies_of_the_flexible_example():
     expected = model.modes(0.0, model.x0).frequency[:4]
     assert [float(row[1]) for row in rows] == pytest.approx(expected, rel=1e-5)
     assert expected[0] > 0.0
+
+
+def test_out_is_checked_before_the_run_and_results_are_not_overwritten(tmp_path):
+    spec = ROOT / "examples" / "cylindrical_arm.toml"
+    a_file = tmp_path / "a_file"
+    a_file.write_text("")
+    r = run("simulate", spec, "--out", a_file, "--t-end", "0.1")
+    assert r.returncode == 2 and "Traceback" not in r.stderr and "is a file, not a directory" in r.stderr
+    assert "simulating" not in r.stderr  # refused before the run
+    out = tmp_path / "out"
+    assert run("simulate", spec, "--out", out, "--t-end", "0.1").returncode == 0
+    first = (out / "cylindrical_arm.csv").read_bytes()
+    r = run("simulate", spec, "--out", out, "--t-end", "0.2")
+    assert r.returncode == 2 and "exist already" in r.stderr and "--force" in r.stderr
+    assert (out / "cylindrical_arm.csv").read_bytes() == first  # nothing lost
+    r = run("simulate", spec, "--out", out, "--t-end", "0.2", "--force")
+    assert r.returncode == 0 and (out / "cylindrical_arm.csv").read_bytes() != first
+
+
+def test_bad_run_arguments_are_one_line_errors(tmp_path):
+    spec = ROOT / "examples" / "cylindrical_arm.toml"
+    for args, fragment in ((("--t-end", "inf"), "t_span"), (("--method", "rk4", "--dt", "-0.01"), "dt"),
+                           (("--samples", "1"), "samples"), (("--jobs", "0"), "at least 1 job")):
+        r = run("simulate", spec, "--out", tmp_path / "o", *args)
+        assert r.returncode == 2 and "Traceback" not in r.stderr and fragment in r.stderr, (args, r.stderr)

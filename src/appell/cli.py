@@ -63,16 +63,20 @@ def cmd_simulate(args) -> int:
     sim = spec.simulate
     method = args.method or sim.method
     t_end = args.t_end if args.t_end is not None else sim.t_end
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    stem = Path(args.spec).stem  # several spec files may share one model name
+    out = _output_directory(args.out)
+    targets = [out / f"{stem}.csv", out / f"{stem}.png"]
+    existing = [str(p) for p in targets if p.exists()]
+    if existing and not args.force:
+        raise AppellError(f"--out {args.out}: {', '.join(existing)} exist already; give another --out, or "
+                          "--force to overwrite them")
     _say(f"simulating {t_end:g} s with {method} ...")
     result = simulate(
         model, (0.0, t_end), method=method, rtol=args.rtol or sim.rtol, atol=args.atol or sim.atol,
         dt=args.dt or sim.dt, samples=args.samples or sim.samples, progress=_say,
     )
-    stem = Path(args.spec).stem  # several spec files may share one model name
-    csv_path = result.to_csv(out / f"{stem}.csv")
-    png_path = out / f"{stem}.png"
+    csv_path = result.to_csv(targets[0])
+    png_path = targets[1]
     result.plot(png_path)
     T, V = result.energy()
     print(f"{model.name}: {len(result)} samples to t = {result.t[-1]:g} s")
@@ -83,6 +87,23 @@ def cmd_simulate(args) -> int:
     print(f"wrote {csv_path}")
     print(f"wrote {png_path}")
     return 0
+
+
+def _output_directory(text: str) -> Path:
+    """``--out`` as a writable directory (created if missing), checked before anything runs."""
+    import os
+
+    out = Path(text)
+    if out.exists() and not out.is_dir():
+        raise AppellError(f"--out {text}: is a file, not a directory; give a directory for the results")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise AppellError(f"--out {text}: cannot be created ({exc.strerror}); give a directory you can write") \
+            from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise AppellError(f"--out {text}: is not writable; give a directory you can write")
+    return out
 
 
 def cmd_modes(args) -> int:
@@ -145,6 +166,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--dt", type=float, help="RK4 step in s")
     p.add_argument("--samples", type=int, help="output samples")
     p.add_argument("--out", default="out", help="output directory (default ./out)")
+    p.add_argument("--force", action="store_true", help="overwrite results already in --out")
     p.set_defaults(fn=cmd_simulate)
     p = with_spec("modes", "natural frequencies and mode shapes linearised at the initial configuration")
     p.add_argument("--t", type=float, default=0.0, help="time (s) for prescribed coordinates (default 0)")
@@ -170,6 +192,9 @@ def main(argv=None) -> int:
         return 2
     except FileNotFoundError as exc:
         print(f"appell: error: {exc.filename}: no such file; fix: give the path of a spec file", file=sys.stderr)
+        return 2
+    except FloatingPointError as exc:  # a run that cannot go on: the message says why
+        print(f"appell: error: {exc}", file=sys.stderr)
         return 2
     _say(f"done in {time.perf_counter() - start:.1f} s")
     return code
