@@ -193,16 +193,22 @@ def _build_in_child(cache_root, barrier, queue):
     queue.put((Adder(directory, "adder_race").add(20.0, 22.0), any(m.startswith("compiling") for m in messages)))
 
 
-def test_concurrent_builds_share_one_directory(cache):
+def _race(target, n, cache):
+    """Run ``target(cache, barrier, queue)`` in ``n`` fresh processes started together; their results."""
     ctx = multiprocessing.get_context("spawn")
-    barrier, queue = ctx.Barrier(2), ctx.Queue()
-    procs = [ctx.Process(target=_build_in_child, args=(str(cache), barrier, queue)) for _ in range(2)]
+    barrier, queue = ctx.Barrier(n), ctx.Queue()
+    procs = [ctx.Process(target=target, args=(str(cache), barrier, queue)) for _ in range(n)]
     for p in procs:
         p.start()
     results = [queue.get(timeout=300) for _ in procs]
     for p in procs:
         p.join(timeout=60)
         assert p.exitcode == 0
+    return results
+
+
+def test_concurrent_builds_share_one_directory(cache):
+    results = _race(_build_in_child, 2, cache)
     assert [r[0] for r in results] == [42.0, 42.0]
     assert sorted(r[1] for r in results) == [False, True]  # exactly one compiled
     assert len(build_dirs(cache, "adder_race")) == 1
@@ -289,15 +295,7 @@ def _model_in_child(cache_root, barrier, queue):
 
 
 def test_concurrent_builders_of_a_new_model_derive_it_once(cache):
-    ctx = multiprocessing.get_context("spawn")
-    barrier, queue = ctx.Barrier(3), ctx.Queue()
-    procs = [ctx.Process(target=_model_in_child, args=(str(cache), barrier, queue)) for _ in range(3)]
-    for p in procs:
-        p.start()
-    results = [queue.get(timeout=300) for _ in procs]
-    for p in procs:
-        p.join(timeout=60)
-        assert p.exitcode == 0
+    results = _race(_model_in_child, 3, cache)
     assert len({r[0] for r in results}) == 1
     assert sorted(r[1] for r in results) == [0, 0, 1]  # one derived; the others waited and loaded its build
 

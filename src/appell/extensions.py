@@ -17,6 +17,7 @@ stay cheap.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import importlib.util
@@ -344,16 +345,25 @@ def compile_module(module_name: str, sources: dict[str, str], *, progress: Calla
         return module
 
 
-def _build_locked(root, tag, target, module_name, sources, key, say, jobs) -> None:
+@contextlib.contextmanager
+def waiting_lock(path, say, waiting: str):
+    """Hold the file lock ``path``; if another process holds it, say ``waiting`` and wait for it."""
     from filelock import FileLock, Timeout
 
-    lock = FileLock(str(root / f"{tag}.lock"))
+    lock = FileLock(str(path))
     try:
         lock.acquire(timeout=0)
     except Timeout:
-        say(f"waiting for another process building {module_name} ...")
+        say(waiting)
         lock.acquire()
     try:
+        yield
+    finally:
+        lock.release()
+
+
+def _build_locked(root, tag, target, module_name, sources, key, say, jobs) -> None:
+    with waiting_lock(root / f"{tag}.lock", say, f"waiting for another process building {module_name} ..."):
         if _is_complete(target, module_name):
             return
         _check_compiler(module_name)
@@ -381,8 +391,6 @@ def _build_locked(root, tag, target, module_name, sources, key, say, jobs) -> No
         finally:
             if tmp.exists():
                 shutil.rmtree(tmp, ignore_errors=True)
-    finally:
-        lock.release()
 
 
 def load_built(module_name: str, directory: Path):

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .extensions import cache_dir, compile_module, load_built, load_preset
+from .extensions import cache_dir, compile_module, load_built, load_preset, waiting_lock
 from .errors import AppellError, SpecError
 from .layout import PART_KIND, Layout, default_params
 from .profiles import Constant, as_profile
@@ -125,18 +125,10 @@ def build(spec, formulation: str = "gibbs-appell", *, progress=None, jobs=None) 
 def _derive_and_compile(spec, formulation, name, mid, progress, jobs):
     """Derive, emit and compile under a lock keyed by the model id, so processes that build the
     same new model at once derive it once: the others wait, then load what the first built."""
-    from filelock import FileLock, Timeout
-
     say = progress or (lambda message: None)
     index = _index_path(name, mid)
     index.parent.mkdir(parents=True, exist_ok=True)
-    lock = FileLock(str(index.with_suffix(".lock")))
-    try:
-        lock.acquire(timeout=0)
-    except Timeout:
-        say(f"waiting for another process deriving {name} ...")
-        lock.acquire()
-    try:
+    with waiting_lock(index.with_suffix(".lock"), say, f"waiting for another process deriving {name} ..."):
         module = _load_indexed(name, mid)
         if module is not None:
             return module
@@ -146,8 +138,6 @@ def _derive_and_compile(spec, formulation, name, mid, progress, jobs):
         tmp.write_text(json.dumps({"module": name, "directory": str(Path(module.path).parent)}))
         os.replace(tmp, index)
         return module
-    finally:
-        lock.release()
 
 
 #: parameter name endings (after the link's name) and the bound the spec puts on them: (lower, strict)
