@@ -486,3 +486,17 @@ def test_loading_a_spec_does_not_import_sympy(rigid_example):
     code = ("import sys; from appell.spec import Spec; Spec.from_toml(sys.argv[1]); "
             "assert 'sympy' not in sys.modules, 'sympy imported'")
     subprocess.run([sys.executable, "-c", code, str(rigid_example)], check=True)
+
+
+def test_a_directory_or_a_bom_spec_file(tmp_path):
+    from pathlib import Path
+
+    from appell.layout import Layout, default_params
+
+    with pytest.raises(SpecError, match="is a directory; fix: give the path of a spec file"):
+        Spec.from_toml(tmp_path)
+    example = Path(__file__).resolve().parents[1] / "examples" / "two_link_rp.toml"
+    bom = tmp_path / "bom.toml"
+    bom.write_bytes(b"\xef\xbb\xbf" + example.read_bytes())  # a byte-order mark, as some editors write
+    a, b = Spec.from_toml(bom), Spec.from_toml(example)
+    assert Layout(a).topology() == Layout(b).topology() and default_params(a) == default_params(b)

@@ -18,6 +18,7 @@ in ``_check_link`` and ``_check_chain``.
 from __future__ import annotations
 
 import math
+import os
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -401,10 +402,13 @@ class Spec:
     def from_toml(cls, path: str | PathLike) -> Spec:
         """Read and validate a spec file; problems are prefixed with the file name."""
         source = str(path)
+        if os.path.isdir(path):
+            raise SpecError([("", "is a directory; fix: give the path of a spec file (TOML)")], source=source)
         with open(path, "rb") as f:
             text = f.read()
         try:
-            data = tomllib.loads(text.decode("utf-8"))
+            # utf-8-sig: a byte-order mark, which some editors write and TOML does not allow, is dropped
+            data = tomllib.loads(text.decode("utf-8-sig"))
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
             raise SpecError([("", f"not a valid TOML file ({exc}); fix: correct the syntax there")],
                             source=source) from None
@@ -783,7 +787,7 @@ def _check_flexible(problems: Problems, v: dict, path: str) -> None:
                      "give front_length > 0 in m")
     if v["modes"] < 1:
         problems.add(join(path, "modes"), f"a {beam} beam needs at least one mode per bending direction",
-                     "give modes = 2 (or 1 to 4)")
+                     "give modes = 2 (1 to 6)")
     elif v["modes"] > 6:
         problems.add(join(path, "modes"), f"{v['modes']} modes per direction is more than appell supports",
                      "give modes between 1 and 6")
