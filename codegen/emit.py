@@ -221,7 +221,7 @@ def emit_function(eom, fn: Function, names: dict, part_ops: int | None = None) -
         weights[chunk[i]] += w
     args = _arg_names(fn.params)
     voids = " ".join(f"(void){a};" for a in args)
-    parts, calls = [], [f"{INDENT}double w[{nwork}];"]
+    parts, calls = [], [f"{INDENT}double w[{max(nwork, 1)}];"]  # ISO C has no arrays of size 0
     for c in range(nparts):
         body = [line for line, ch in zip(lines, chunk) if ch == c]
         pname = f"{fn.name}_part{c}"

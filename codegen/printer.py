@@ -54,6 +54,9 @@ class CPrinter:
         name = type(e).__name__
         if name == "NaN":
             return "NAN", _ATOM
+        if name in ("Infinity", "NegativeInfinity", "ComplexInfinity"):
+            raise ValueError(f"the equations hold an infinite value ({e}); this is a bug in the derivation, "
+                             "please report it with the spec")
         if e.is_Number:
             return _number(e)
         if isinstance(e, se.Add):
@@ -187,16 +190,17 @@ def _count(e, ops):
             ops["call"] += 1
             _count(ex, ops)
             return
-        if ex.is_Integer and ex > 0:
+        if ex.is_Integer and 0 < ex <= 4:  # printed as products, as the printer does
             ops["mul"] += int(ex) - 1
-        elif ex.is_Integer and ex < 0:
+        elif ex.is_Integer and -4 <= ex < 0:
             ops["div"] += 1
             ops["mul"] += -int(ex) - 1
-        else:
+        else:  # sqrt, pow
             ops["call"] += 1
         _count(base, ops)
         return
-    ops["call"] += 1
+    # a function; fmin/fmax of n arguments are printed as n - 1 nested calls
+    ops["call"] += max(len(e.args) - 1, 1) if type(e).__name__ in ("Max", "Min") else 1
     for a in e.args:
         _count(a, ops)
 

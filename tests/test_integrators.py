@@ -122,8 +122,37 @@ def test_a_failing_rhs_says_why(presets, method):
     massless = {"boom.density": 0.0, "boom.payload_mass": 0.0, "boom.payload_Ixx": 0.0, "boom.payload_Iyy": 0.0,
                 "boom.payload_Izz": 0.0}
     kw = {"dt": 1e-3} if method == "rk4" else {}
-    with pytest.raises(FloatingPointError, match=r"singular at the start \(t=0, at boom.q\): that coordinate moves no"):
+    with pytest.raises(FloatingPointError, match=r"singular at t=0, the first evaluation \(at boom.q\): that coordinate moves no"):
         appell.simulate(model, (0.0, 0.1), method=method, p=massless, **kw)
     nan_torque = {"boom.q": appell.FromCallable(lambda t: (math.nan if t > 0.05 else 0.0, 0.0, 0.0))}
     with pytest.raises(FloatingPointError, match=r"the input on boom.q is nan at t=0.05"):
         appell.simulate(model, (0.0, 0.1), method=method, inputs=nan_torque, **kw)
+
+
+def test_rk4_ends_exactly_at_the_end_of_the_span(presets):
+    model = presets["two_link_rp"]
+    dt = 0.1 / (10 + 5e-10)  # ten steps and a sliver: the last step must still end at t1
+    for t_eval in (None, np.linspace(0.0, 0.1, 5)):
+        t, x = model.drive().rk4(0.0, 0.1, np.concatenate([model.x0]), dt, t_eval)
+        assert t[-1] == 0.1 and np.all(np.isfinite(x)) and np.max(np.abs(x)) < 100
+
+
+def test_dt_is_only_read_by_rk4_and_a_fully_prescribed_model_takes_the_rk4_grid(presets):
+    model = presets["two_link_rp"]
+    r = appell.simulate(model, (0.0, 0.0005), method="RK45", dt=1e-3, samples=3)  # dt unused: no complaint
+    assert r.t[-1] == 0.0005
+    arm = appell.build(EXAMPLES / "cylindrical_arm.toml")  # every coordinate prescribed
+    r = appell.simulate(arm, (0.0, 0.1), method="rk4", dt=0.01)
+    assert len(r.t) == 11 and r.t[-1] == 0.1
+
+
+def test_dopri5_refuses_what_scipy_refuses(presets):
+    model = presets["two_link_rp"]
+    with pytest.raises(AppellError, match="max_step"):
+        appell.simulate(model, (0.0, 0.1), method="dopri5", max_step=0.0)
+    with pytest.raises(AppellError, match="first_step"):
+        appell.simulate(model, (0.0, 0.1), method="dopri5", first_step=-1e-3)
+    with pytest.warns(UserWarning, match="below 100 \\* machine epsilon"):
+        ours = appell.simulate(model, (0.0, 0.05), method="dopri5", rtol=1e-16, atol=1e-14, samples=3)
+    ref = appell.simulate(model, (0.0, 0.05), method="RK45", rtol=1e-16, atol=1e-14, samples=3)
+    assert ours.stats["nfev"] == ref.stats["nfev"]

@@ -71,3 +71,24 @@ def test_a_free_slide_must_start_inside(pushed_out):
     x0[pushed_out.q_names.index("boom.eta")] = 0.75
     with pytest.raises(AppellError, match=r"x0: boom.eta = 0.75 m .* start inside the collar"):
         appell.simulate(pushed_out, (0.0, 1.0), x0=x0)
+
+
+def test_a_users_terminal_event_ends_a_watched_run_normally(pushed_out):
+    def early(t, s):
+        return t - 0.1
+
+    early.terminal = True
+    r = appell.simulate(pushed_out, (0.0, 3.0), method="RK45", events=early, samples=301)
+    assert 0.09 < r.t[-1] <= 0.1
+
+
+def test_the_models_own_drive_is_left_unwatched(pushed_out):
+    model = pushed_out
+    with pytest.raises(appell.MotionLimitError):
+        appell.simulate(model, (0.0, 3.0), method="dopri5", controllers=[])  # the cached open-loop drive
+    x = model.x0.copy()
+    x[model.q_names.index("boom.eta")] = 0.75  # outside: model.rhs is the plain rhs again, no watch left over
+    try:
+        model.rhs(0.0, x)
+    except FloatingPointError:  # the mass matrix of a beam out of its collar may be indefinite: that is all
+        pass

@@ -217,14 +217,17 @@ cdef class Drive:
         self.lim_upper = np.ascontiguousarray(np.append(upper, 0.0), dtype=float)
         self.left_which = -1
 
+    def unwatch(self):
+        """Stop watching (what left, if anything, stays in ``left_which``, ``left_t``, ``left_value``)."""
+        self.nlim = 0
+
     cdef int _outside(self, const double *s) noexcept:
         """The first watched coordinate outside its bounds at ``s``, or -1."""
         cdef int k
         cdef double v
         for k in range(self.nlim):
-            v = s[self.lim_index[k]]
-            if not (v <= self.lim_upper[k]) or not (v > self.lim_lower[k] if self.lim_strict[k]
-                                                    else v >= self.lim_lower[k]):
+            v = s[self.lim_index[k]]  # a NaN is a divergence, not a slide out of the collar
+            if v > self.lim_upper[k] or (v <= self.lim_lower[k] if self.lim_strict[k] else v < self.lim_lower[k]):
                 return k
         return -1
 
@@ -330,7 +333,6 @@ cdef class Drive:
         rc = self.rhs(t, s, &self.pr[0], &self.p[0], &self.u[0], o)
         self.nfev += 1
         if rc:
-            self._check_limits(t, s)
             for k in range(2 * nq + self.nz):
                 if not isfinite(s[k]):
                     raise FloatingPointError(
@@ -338,9 +340,10 @@ cdef class Drive:
                         f" = {s[k]}): the integration has diverged; use a stiff method (Radau, LSODA) or tighter "
                         "tolerances")
                 big = max(big, fabs(s[k]))
+            self._check_limits(t, s)
             if self.nfev == 1:
                 raise FloatingPointError(
-                    f"the mass matrix is singular at the start (t={t:.6g}, at {self._name(rc - 1)}): that "
+                    f"the mass matrix is singular at t={t:.6g}, the first evaluation (at {self._name(rc - 1)}): that "
                     "coordinate moves no mass or inertia with these parameters; give its link mass "
                     "(or a payload), or make the coordinate prescribed or locked")
             raise FloatingPointError(
@@ -379,6 +382,8 @@ cdef class Drive:
         cdef Py_ssize_t n = 2 * self.nq + self.nz, i, k, m = 0, j = 0
         cdef long nsteps = max(<long>ceil((t1 - t0) / dt - 1e-9), 1)
         cdef double t, tn, h, sx, h00, h10, h01, h11
+        if np.shape(s0) != (n,):
+            raise ValueError(f"state: expected {n} values, got shape {np.shape(s0)}")
         cdef double[::1] x = np.array(s0, dtype=float), xn = np.empty(n), k1 = np.empty(n), k2 = np.empty(n)
         cdef double[::1] k3 = np.empty(n), k4 = np.empty(n), tmp = np.empty(n), fn = np.empty(n)
         cdef double[::1] te
@@ -389,6 +394,7 @@ cdef class Drive:
             m = te.shape[0]
         else:
             te = np.minimum(t0 + dt * np.arange(nsteps + 1), t1)
+            te[nsteps] = t1
             m = nsteps + 1
         result = np.empty((m, n))
         out = result
@@ -401,7 +407,7 @@ cdef class Drive:
                 if not dense:
                     out[k, :] = x
                 t = min(t0 + dt * k, t1)
-                tn = min(t0 + dt * (k + 1), t1)
+                tn = t1 if k == nsteps - 1 else min(t0 + dt * (k + 1), t1)  # the last step ends at t1
                 h = tn - t
                 for i in range(n):
                     tmp[i] = x[i] + h / 2 * k1[i]
@@ -447,6 +453,8 @@ cdef class Drive:
         cdef double px, px2, px3, px4
         cdef bint accepted, rejected
         cdef long steps = 0, nrejected = 0
+        if np.shape(s0) != (n,) or n == 0:
+            raise ValueError(f"state: expected {n} values (at least one), got shape {np.shape(s0)}")
         cdef double[::1] y = np.array(s0, dtype=float), y_new = np.empty(n), tmp = np.empty(n)
         cdef double[::1] at = np.broadcast_to(np.asarray(atol, dtype=float), (n,)).copy()
         cdef double[:, ::1] K = np.zeros((7, n))

@@ -137,11 +137,13 @@ cdef class Compiled:
         return f"<appell._model.Compiled {self.name} from {self.path}>"
 
     def set_defaults(self, pr, p, u):
-        """The vectors that ``None`` stands for (kept, not copied: later changes to them show)."""
-        self.ppr0 = _in(pr, 3 * self.NPR, "prescribed")
-        self.pp0 = _in(p, self.NP, "p")
-        self.pu0 = _in(u, self.NQ, "u")
+        """The vectors that ``None`` stands for (kept, not copied: later changes to them show).
+        All three are checked before any is kept, so a rejected call changes nothing."""
+        cdef const double *a = _in(pr, 3 * self.NPR, "prescribed")
+        cdef const double *b = _in(p, self.NP, "p")
+        cdef const double *c = _in(u, self.NQ, "u")
         self._pr, self._p, self._u = pr, p, u
+        self.ppr0, self.pp0, self.pu0 = a, b, c
 
     cdef inline const double *_pr_of(self, pr) except NULL:
         return self.ppr0 if pr is None else _in(pr, 3 * self.NPR, "prescribed")

@@ -150,6 +150,7 @@ _LOWER_BOUNDS = (
     (".mass", 0.0, False), (".payload_mass", 0.0, False), (".density", 0.0, False),
     (".youngs_modulus", 0.0, False), (".shear_modulus", 0.0, False), (".shear_coefficient", 0.0, False),
     (".area", 0.0, False), (".Iy", 0.0, False), (".Iz", 0.0, False), (".length", 0.0, False),
+    ("Ixx", 0.0, False), ("Iyy", 0.0, False), ("Izz", 0.0, False),  # diagonal inertia entries, body or payload
     (".front_length", 0.0, False), (".kelvin_voigt", 0.0, False), (".air", 0.0, False),
 )
 
@@ -164,9 +165,17 @@ def param_lower_bound(name: str):
     return None
 
 
-def _bounds(names):
-    """Arrays ``(lower, strict)`` over ``names`` (``-inf`` where any finite number goes)."""
-    bounds = [param_lower_bound(n) or (-np.inf, False) for n in names]
+def _bounds(names, spec=None):
+    """Arrays ``(lower, strict)`` over ``names`` (``-inf`` where any finite number goes); a flexible
+    link's ``length`` and ``front_length`` must be positive, as the spec requires."""
+    flexible = {link.name for link in spec.links if link.beam != "rigid"} if spec is not None else set()
+    bounds = []
+    for n in names:
+        link, _, key = n.partition(".")
+        if link in flexible and key in ("length", "front_length"):
+            bounds.append((0.0, True))
+        else:
+            bounds.append(param_lower_bound(n) or (-np.inf, False))
     return np.array([b[0] for b in bounds]), np.array([b[1] for b in bounds], dtype=bool)
 
 
@@ -218,7 +227,7 @@ class Model:
         self.module_file = compiled.path
         self._p = np.array([self.default_params[n] for n in self.param_names], dtype=float)
         self._param_index = {n: k for k, n in enumerate(self.param_names)}
-        self._bounds = _bounds(self.param_names)
+        self._bounds = _bounds(self.param_names, spec)
         coords = {f"{spec.links[i].name}.{kind}": c for i, kind, c in spec.coordinates()}
         for link in spec.links:  # a flexible transmission's motor takes its joint's input
             for part, kind in PART_KIND.items():
@@ -267,6 +276,8 @@ class Model:
                     raise SpecError(f"p[{k!r}]: expected a number, got {type(v).__name__} {v!r}") from None
             _check_params(self.param_names, out, *self._bounds)
             return out
+        if np.iscomplexobj(p):
+            raise SpecError(f"p: expected {self._p.size} real numbers over model.param_names, got complex values")
         try:
             out = np.ascontiguousarray(p, dtype=float)
         except (TypeError, ValueError):

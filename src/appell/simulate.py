@@ -9,6 +9,7 @@ step, dense output), so it gives the same trajectory to round-off, faster.
 from __future__ import annotations
 
 import time
+import warnings
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -88,9 +89,9 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
         raise AppellError(f"t_span: expected finite (t0, t1) with t1 > t0, got {t_span}")
     if samples is not None and (int(samples) != samples or samples < 2):
         raise AppellError(f"samples: expected a whole number of at least 2 (the start and the end), got {samples!r}")
-    if dt is not None and not (np.isfinite(dt) and 0 < dt <= t_span[1] - t_span[0]):
-        raise AppellError(f"dt: expected a step with 0 < dt <= t1 - t0 = {t_span[1] - t_span[0]:g} s, got {dt!r}")
     rk4_method = isinstance(method, str) and method.lower() == "rk4"
+    if rk4_method and dt is not None and not (np.isfinite(dt) and 0 < dt <= t_span[1] - t_span[0]):
+        raise AppellError(f"dt: expected a step with 0 < dt <= t1 - t0 = {t_span[1] - t_span[0]:g} s, got {dt!r}")
     if x0 is None:
         x0 = model.x0.copy()
     else:
@@ -128,11 +129,38 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
     events = [_limit_event(i, bound, side) for i, lo, hi in zip(watch, lower, upper)
               for bound, side in ((lo, 1.0), (hi, -1.0))]
     start = time.perf_counter()
-    if not model.q_names:  # everything prescribed: the motion is known, nothing to integrate
-        t, x = np.asarray(t_eval, float), np.zeros((len(t_eval), nz))
-        stats = {"nfev": 0}
-    elif rk4_method and drive is not None:
+    if drive is not None:
         drive.reset_count()
+    try:
+        t, x, stats = _integrate(model, f, drive, method, rk4_method, t_span, x0, t_eval, dt, rtol, atol, options,
+                                 events, watch, limits, pvec, nz, inputs)
+    finally:
+        if drive is not None:
+            drive.unwatch()  # the drive may be the model's cached one: leave it unwatched
+    stats["seconds"] = time.perf_counter() - start
+    stats["seconds"] = time.perf_counter() - start
+    if progress:
+        progress(f"integrated {t_span[1] - t_span[0]:g} s in {stats['seconds']:.2f} s ({stats['nfev']} rhs calls)")
+    u = inputs if drive is None else None
+    result = Result(model, t, x[:, : len(x0) - nz], pvec, stats, drive=drive, z=x[:, len(x0) - nz :], u=u)
+    if drive is not None and drive.left_which >= 0:  # a C integrator stopped at a limit
+        k = drive.left_which
+        raise MotionLimitError(f"{limits[k].describe(drive.left_value)} by t = {drive.left_t:.6g} s (the end of "
+                               "the first step outside); the run stopped there (the error's .result holds it up "
+                               "to then)", result, drive.left_t, limits[k].name)
+    return result
+
+
+def _integrate(model, f, drive, method, rk4_method, t_span, x0, t_eval, dt, rtol, atol, options, events, watch,
+               limits, pvec, nz, inputs):
+    """``(t, s, stats)`` of one run by ``method``; raises MotionLimitError when a watched slide leaves."""
+    if not model.q_names:  # everything prescribed: the motion is known, nothing to integrate
+        if t_eval is None:  # rk4 with dt and no output times: its step grid
+            steps = max(int(np.ceil((t_span[1] - t_span[0]) / dt - 1e-9)), 1)
+            t_eval = np.minimum(t_span[0] + dt * np.arange(steps + 1), t_span[1])
+            t_eval[-1] = t_span[1]
+        return np.asarray(t_eval, float), np.zeros((len(t_eval), nz)), {"nfev": 0}
+    if rk4_method and drive is not None:
         t, x = drive.rk4(*t_span, x0, dt or 1e-3, t_eval)
         stats = {"nfev": int(drive.nfev), "steps": max(int(np.ceil((t_span[1] - t_span[0]) / (dt or 1e-3) - 1e-9)), 1)}
     elif rk4_method:  # a Python u(t, x): the same steps in Python
@@ -145,9 +173,18 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
         unknown = sorted(set(options) - {"max_step", "first_step"})
         if unknown:
             raise AppellError(f"method 'dopri5' takes the options max_step and first_step, not {unknown}")
-        drive.reset_count()
-        t, x, counts = drive.dopri5(*t_span, x0, rtol, atol, t_eval, max_step=options.get("max_step", np.inf),
-                                    first_step=options.get("first_step") or 0.0)
+        max_step = options.get("max_step", np.inf)
+        first_step = options.get("first_step")
+        if not max_step > 0:
+            raise AppellError(f"max_step: expected a step > 0 s, got {max_step!r}")
+        if first_step is not None and not 0 < first_step <= t_span[1] - t_span[0]:
+            raise AppellError(f"first_step: expected 0 < first_step <= t1 - t0, got {first_step!r}")
+        if np.any(np.asarray(rtol) < 100 * np.finfo(float).eps):  # as scipy's RK45 does, and says
+            warnings.warn(f"rtol {rtol!r} is below 100 * machine epsilon; {100 * np.finfo(float).eps:g} is used",
+                          stacklevel=3)
+            rtol = np.maximum(rtol, 100 * np.finfo(float).eps)
+        t, x, counts = drive.dopri5(*t_span, x0, float(rtol), atol, t_eval, max_step=max_step,
+                                    first_step=first_step or 0.0)
         stats = {"nfev": int(drive.nfev), **counts, "njev": 0}
     elif method in SCIPY_METHODS or isinstance(method, type):
         if events:
@@ -164,8 +201,9 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
             raise AppellError(f"integration failed at t={sol.t[-1]:.6g}: {sol.message}")
         t, x = sol.t, sol.y.T
         stats = {"nfev": int(sol.nfev), "njev": int(sol.njev), "message": sol.message}
-        if sol.status == 1 and events:  # a limit event ended the run
-            hit = next(k for k, te in enumerate(sol.t_events[: len(events)]) if len(te))
+        hit = next((k for k, te in enumerate(sol.t_events[: len(events)]) if len(te)), None) \
+            if sol.status == 1 and events else None
+        if hit is not None:  # a limit event ended the run
             t_hit = float(sol.t_events[hit][0])
             value = float(sol.y_events[hit][0][watch[hit // 2]])
             result = Result(model, t, x[:, : len(x0) - nz], pvec, stats, drive=drive, z=x[:, len(x0) - nz:],
@@ -176,17 +214,7 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
     else:
         raise AppellError(f"method {method!r} is not known; use 'rk4' or 'dopri5' (in C) or one of "
                           f"{', '.join(SCIPY_METHODS)} (scipy)")
-    stats["seconds"] = time.perf_counter() - start
-    if progress:
-        progress(f"integrated {t_span[1] - t_span[0]:g} s in {stats['seconds']:.2f} s ({stats['nfev']} rhs calls)")
-    u = inputs if drive is None else None
-    result = Result(model, t, x[:, : len(x0) - nz], pvec, stats, drive=drive, z=x[:, len(x0) - nz :], u=u)
-    if drive is not None and drive.left_which >= 0:  # a C integrator stopped at a limit
-        k = drive.left_which
-        raise MotionLimitError(f"{limits[k].describe(drive.left_value)} by t = {drive.left_t:.6g} s (the end of "
-                               "the first step outside); the run stopped there (the error's .result holds it up "
-                               "to then)", result, drive.left_t, limits[k].name)
-    return result
+    return t, x, stats
 
 
 def _limit_event(index: int, bound: float, side: float):
