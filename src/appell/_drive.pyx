@@ -140,9 +140,9 @@ cdef void _eval(int kind, const double *c, double t, double *out) noexcept nogil
 
 def evaluate(int kind, data, double t):
     """One packed profile at ``t``: ``(value, rate, acceleration)`` (for tests)."""
-    cdef double[::1] d = np.ascontiguousarray(data, dtype=float)
+    cdef double[::1] d = np.ascontiguousarray(np.append(np.asarray(data, dtype=float), np.zeros(4)))
     cdef double out[3]
-    _eval(kind, &d[0] if d.shape[0] else NULL, t, out)
+    _eval(kind, &d[0], t, out)  # padded: a profile given too few values reads zeros, never past the end
     return out[0], out[1], out[2]
 
 

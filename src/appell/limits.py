@@ -21,8 +21,9 @@ import numpy as np
 
 from .errors import AppellError
 
-#: samples per second of a prescribed profile when its extremes are looked for (and at least 2001)
+#: samples per second of a prescribed profile when its extremes are looked for (at least 2001, at most 100001)
 _SAMPLES = 2001
+_MAX_SAMPLES = 100001
 
 
 @dataclass(frozen=True)
@@ -74,17 +75,40 @@ def check_prescribed(model, pvec, t_span) -> None:
     names = [n for n in model.prescribed_names if n in limits]
     if not names:
         return
-    t0, t1 = t_span
-    t = np.linspace(t0, t1, max(_SAMPLES, int(_SAMPLES * (t1 - t0))))
     for name in names:
         profile = model._prescribed[model.prescribed_names.index(name)]
+        t = _times_to_check(profile, *t_span)
         eta = np.array([profile(tk)[0] for tk in t])
         bad = np.array([limits[name].violated(e) for e in eta])
         if bad.any():
             k = int(np.argmax(bad))
-            raise AppellError(f"the prescribed motion leaves the collar at t = {t[k]:.6g} s: "
-                              f"{limits[name].describe(eta[k])}; change its profile (start, travel) or the "
+            tk, ek = t[k], eta[k]
+            if k > 0:  # the crossing lies between the last good sample and the first bad one: bisect
+                lo, hi = t[k - 1], t[k]
+                for _ in range(60):
+                    mid = 0.5 * (lo + hi)
+                    if limits[name].violated(profile(mid)[0]):
+                        hi = mid
+                    else:
+                        lo = mid
+                tk, ek = hi, profile(hi)[0]
+            raise AppellError(f"the prescribed motion leaves the collar at t = {tk:.6g} s: "
+                              f"{limits[name].describe(ek)}; change its profile (start, travel) or the "
                               "link's length / front_length")
+
+
+def _times_to_check(profile, t0: float, t1: float) -> np.ndarray:
+    """Times at which ``profile`` takes its extremes over ``[t0, t1]``, or enough samples to find them."""
+    from .profiles import Constant, Cycloidal, Quintic, Sine
+
+    if isinstance(profile, Constant):
+        return np.array([t0])
+    if isinstance(profile, (Cycloidal, Quintic)):  # monotone from start to start + travel, then held
+        return np.array([t0, t1])
+    if isinstance(profile, Sine) and profile.frequency > 0 and t1 - t0 >= 1.0 / profile.frequency:
+        # a whole period is in the span: both peaks are; sample one period finely
+        return np.linspace(t0, t0 + 1.0 / profile.frequency, _SAMPLES)
+    return np.linspace(t0, t1, int(min(max(_SAMPLES, _SAMPLES * (t1 - t0)), _MAX_SAMPLES)))
 
 
 def free_limits(model, pvec):
