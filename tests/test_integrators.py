@@ -156,3 +156,14 @@ def test_dopri5_refuses_what_scipy_refuses(presets):
         ours = appell.simulate(model, (0.0, 0.05), method="dopri5", rtol=1e-16, atol=1e-14, samples=3)
     ref = appell.simulate(model, (0.0, 0.05), method="RK45", rtol=1e-16, atol=1e-14, samples=3)
     assert ours.stats["nfev"] == ref.stats["nfev"]
+
+
+def test_a_run_past_max_steps_stops_with_a_message(presets):
+    model = presets["two_link_rp"]
+    for method, kw, fragment in (("dopri5", {}, "after 10 steps"), ("RK45", {}, "rhs evaluations"),
+                                 ("rk4", {"dt": 1e-3}, "takes 2000 RK4 steps")):
+        with pytest.raises(AppellError, match=fragment):
+            appell.simulate(model, (0.0, 2.0), method=method, max_steps=10, **kw)
+    assert appell.simulate(model, (0.0, 0.2), method="dopri5", max_steps=None, samples=3).t[-1] == 0.2
+    with pytest.raises(AppellError, match="max_steps"):
+        appell.simulate(model, (0.0, 0.2), max_steps=0)

@@ -44,6 +44,10 @@ class LeftCollar(Exception):
     """A watched prismatic coordinate left its bounds (see :meth:`Drive.set_limits`)."""
 
 
+class TooManySteps(Exception):
+    """A run reached its step (or rhs-evaluation) limit: ``args = (steps or evaluations, t)``."""
+
+
 cdef void _tableau(double A[6][5], double B[6], double C[6], double E[7], double P[7][4]) noexcept nogil:
     """Dormand–Prince 5(4): the coefficients of scipy's RK45, dense output with Shampine's c_6."""
     cdef int i, j
@@ -167,6 +171,7 @@ cdef class Drive:
     cdef readonly object capsule_owner
     cdef readonly tuple names, pnames
     cdef readonly long nfev  # rhs evaluations so far
+    cdef public long max_nfev  # raise TooManySteps past this many evaluations (0: no limit)
     # watched prismatic coordinates: state index, bounds, strict lower bound
     cdef int nlim
     cdef int[::1] lim_index, lim_strict
@@ -332,6 +337,8 @@ cdef class Drive:
         self._inputs(t, s, s + 2 * nq)
         rc = self.rhs(t, s, &self.pr[0], &self.p[0], &self.u[0], o)
         self.nfev += 1
+        if self.max_nfev and self.nfev > self.max_nfev:
+            raise TooManySteps(self.nfev, t)
         if rc:
             for k in range(2 * nq + self.nz):
                 if not isfinite(s[k]):
@@ -444,7 +451,7 @@ cdef class Drive:
         return np.asarray(te).copy(), result
 
     def dopri5(self, double t0, double t1, s0, double rtol, atol, t_eval, double max_step=INFINITY,
-               double first_step=0.0):
+               double first_step=0.0, long max_steps=0):
         """Dormand–Prince 5(4) with adaptive steps and its quartic dense output, in C: the algorithm of
         scipy's ``RK45`` (same tableau, error norm, step control and first step), so the two agree to
         round-off. Returns ``(t_eval, s, stats)`` with ``steps`` and ``rejected`` in ``stats``."""
@@ -553,6 +560,8 @@ cdef class Drive:
                         rejected = True
                         nrejected += 1
                 steps += 1
+                if max_steps and steps >= max_steps and t_new < t1:
+                    raise TooManySteps(steps, t_new)
                 self._check_limits(t_new, &y_new[0])
                 while j < m and te[j] <= t_new:  # the dense output of this step
                     px = (te[j] - t) / h

@@ -64,8 +64,12 @@ def rk4(f, t_span, x0, dt, t_eval=None):
     return np.asarray(t_eval, float), CubicHermiteSpline(ts, xs, ds, axis=0)(t_eval)
 
 
+#: steps a run may take before it is taken for a runaway (``max_steps`` of :func:`simulate`)
+MAX_STEPS = 1_000_000
+
+
 def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, controllers=None, t_eval=None,
-             dt=None, rtol=1e-8, atol=1e-10, samples=None, progress=None, **options) -> Result:
+             dt=None, rtol=1e-8, atol=1e-10, samples=None, progress=None, max_steps=MAX_STEPS, **options) -> Result:
     """Integrate ``model`` over ``t_span = (t0, t1)`` (s) from ``x0`` (default: the spec's initial state).
 
     ``p`` overrides parameters (dict) or gives the full vector; ``inputs`` replaces
@@ -79,7 +83,9 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
     both in C, or any ``solve_ivp`` method. Output at ``t_eval``, or ``samples`` evenly spaced
     times (default 501, or every RK4 step when ``dt`` is given and neither is). Other
     ``options`` go to ``solve_ivp``. ``result.stats`` has ``nfev`` and ``seconds`` (and
-    ``steps``, ``rejected`` for the C integrators, ``njev`` for scipy's).
+    ``steps``, ``rejected`` for the C integrators, ``njev`` for scipy's). A run that needs more
+    than ``max_steps`` steps (for scipy's methods: 13 rhs evaluations a step) stops with an
+    :class:`~appell.AppellError` instead of running on (``None``: no limit).
     """
     try:
         t_span = tuple(float(t) for t in t_span)
@@ -129,12 +135,30 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
     events = [_limit_event(i, bound, side) for i, lo, hi in zip(watch, lower, upper)
               for bound, side in ((lo, 1.0), (hi, -1.0))]
     start = time.perf_counter()
+    if max_steps is not None and not (int(max_steps) == max_steps and max_steps >= 1):
+        raise AppellError(f"max_steps: expected a whole number >= 1 or None, got {max_steps!r}")
+    if rk4_method and max_steps is not None:
+        steps = int(np.ceil((t_span[1] - t_span[0]) / (dt or 1e-3) - 1e-9))
+        if steps > max_steps:
+            raise AppellError(f"dt = {dt or 1e-3:g} s takes {steps} RK4 steps, more than max_steps = {max_steps}; "
+                              "take a larger dt or raise max_steps")
+    from ._drive import TooManySteps
+
     if drive is not None:
         drive.reset_count()
+        drive.max_nfev = 0 if max_steps is None or rk4_method or method == "dopri5" else 13 * int(max_steps)
     try:
-        t, x, stats = _integrate(model, f, drive, method, rk4_method, t_span, x0, t_eval, dt, rtol, atol, options,
-                                 events, watch, limits, pvec, nz, inputs)
+        t, x, stats = _integrate(model, f, drive, method, rk4_method, t_span, x0, t_eval, dt, rtol, atol,
+                                 dict(options, max_steps=max_steps), events, watch, limits, pvec, nz, inputs)
+    except TooManySteps as exc:
+        count, at = exc.args
+        what = "steps" if method == "dopri5" else "rhs evaluations"
+        raise AppellError(f"the run gave up at t = {at:.6g} s after {count} {what} (max_steps = {max_steps}): "
+                          "the model is stiff for this method, or the run diverges; use method='Radau' or "
+                          "'LSODA', check the parameters, or raise max_steps") from None
     finally:
+        if drive is not None:
+            drive.max_nfev = 0
         if drive is not None:
             drive.unwatch()  # the drive may be the model's cached one: leave it unwatched
     stats["seconds"] = time.perf_counter() - start
@@ -170,7 +194,7 @@ def _integrate(model, f, drive, method, rk4_method, t_span, x0, t_eval, dt, rtol
         if drive is None:
             raise AppellError("method 'dopri5' runs in C on the spec's profiles and controllers; with a Python "
                               "u(t, x) use method='RK45' (the same algorithm in scipy)")
-        unknown = sorted(set(options) - {"max_step", "first_step"})
+        unknown = sorted(set(options) - {"max_step", "first_step", "max_steps"})
         if unknown:
             raise AppellError(f"method 'dopri5' takes the options max_step and first_step, not {unknown}")
         max_step = options.get("max_step", np.inf)
@@ -184,9 +208,10 @@ def _integrate(model, f, drive, method, rk4_method, t_span, x0, t_eval, dt, rtol
                           stacklevel=3)
             rtol = np.maximum(rtol, 100 * np.finfo(float).eps)
         t, x, counts = drive.dopri5(*t_span, x0, float(rtol), atol, t_eval, max_step=max_step,
-                                    first_step=first_step or 0.0)
+                                    first_step=first_step or 0.0, max_steps=options["max_steps"] or 0)
         stats = {"nfev": int(drive.nfev), **counts, "njev": 0}
     elif method in SCIPY_METHODS or isinstance(method, type):
+        options = {k: v for k, v in options.items() if k != "max_steps"}
         if events:
             options = dict(options, events=events + list(np.atleast_1d(options.get("events", []))))
         try:
