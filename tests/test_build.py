@@ -268,14 +268,18 @@ def test_a_damaged_model_in_the_cache_heals_in_a_new_process(cache, tmp_path):
         "import appell\n"
         "spec = {'name': 'heal_probe', 'link': [{'name': 'a', 'joint': 'R', 'front_length': 0.3,"
         " 'body': {'mass': 1.0, 'com': [0.15, 0.0, 0.0]}}]}\n"
-        "m = appell.build(spec)\n"
+        "msgs = []\n"
+        "m = appell.build(spec, progress=msgs.append)\n"
         "print(m.module_file)\n"
         "print(m.rhs(0.0, m.x0)[1])\n"
+        "print(any(s.startswith('deriving') for s in msgs), any(s.startswith('replacing') for s in msgs))\n"
     )
     first = run_python(code, cache, cwd=tmp_path).split()
+    assert first[2:] == ["True", "False"]
     Path(first[0]).write_bytes(Path(first[0]).read_bytes()[:1000])
     second = run_python(code, cache, cwd=tmp_path).split()
-    assert second == first  # rebuilt into the same entry, same numbers
+    # recompiled from the sources in the entry, into the same entry, without deriving: same numbers
+    assert second[:2] == first[:2] and second[2:] == ["False", "True"]
 
 
 _RACE_SPEC = {"name": "derive_race", "link": [{"name": "a", "joint": "R", "front_length": 0.3,

@@ -78,13 +78,22 @@ def _index_path(name: str, mid: str) -> Path:
     return cache_dir() / "index" / f"{name}-{mid[:16]}.json"
 
 
-def _load_indexed(name: str, mid: str):
+def _load_indexed(name: str, mid: str, progress=None, jobs=None):
+    """The model the index names; a damaged library is recompiled from the sources beside it (no
+    derivation), and anything else amiss gives None (the caller derives again)."""
     path = _index_path(name, mid)
     try:
-        entry = json.loads(path.read_text())
-        module = load_built(name, Path(entry["directory"]))
-    except (OSError, ValueError, KeyError, ImportError, AppellError):
+        directory = Path(json.loads(path.read_text())["directory"])
+    except (OSError, ValueError, KeyError, TypeError):
         return None
+    try:
+        module = load_built(name, directory)
+    except (OSError, ImportError, AppellError):
+        try:
+            sources = {p.name: p.read_text(encoding="utf-8") for p in sorted(directory.glob("*.[ch]"))}
+            module = compile_module(name, sources, progress=progress, jobs=jobs) if sources else None
+        except (OSError, ValueError, UnicodeDecodeError, ImportError, AppellError):
+            module = None
     return module if getattr(module, "MODEL_ID", None) == mid else None
 
 
@@ -116,7 +125,7 @@ def build(spec, formulation: str = "gibbs-appell", *, progress=None, jobs=None) 
     if module is not None and getattr(module, "MODEL_ID", None) != mid:
         module = None
     if module is None:
-        module = _load_indexed(name, mid)
+        module = _load_indexed(name, mid, progress, jobs)
     if module is None:
         module = _derive_and_compile(spec, formulation, name, mid, progress, jobs)
     return Model(module, spec, formulation)
