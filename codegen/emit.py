@@ -141,7 +141,7 @@ def emit_function(eom, fn: Function, names: dict, part_ops: int | None = None) -
     limit = PART_OPS if part_ops is None else part_ops
     exprs = [sp.sympify(e) for _, e in fn.outputs]
     defs = eom.needed_defs(exprs)
-    converted = [to_symengine(e) for _, e in defs] + [to_symengine(e) for e in exprs]
+    converted = [eom.symengine_def(sym) for sym, _ in defs] + [to_symengine(e) for e in exprs]
     reps, reduced = se.cse(converted)
     assign = dict(reps)
     assign.update((se.Symbol(sym.name), e) for (sym, _), e in zip(defs, reduced[: len(defs)]))

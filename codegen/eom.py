@@ -108,14 +108,27 @@ class EquationsOfMotion:
 
     def needed_defs(self, outputs):
         """The definitions ``outputs`` depend on, in definition order."""
+        uses = self.notes.setdefault("_def_uses", {})  # definition -> the definitions it uses, found once
         need = set()
-        stack = [e for e in _flatten(outputs)]
+        stack = [s for e in _flatten(outputs) for s in sp.sympify(e).free_symbols if s in self.defs]
         while stack:
-            for sym in sp.sympify(stack.pop()).free_symbols:
-                if sym in self.defs and sym not in need:
-                    need.add(sym)
-                    stack.append(self.defs[sym])
+            sym = stack.pop()
+            if sym in need:
+                continue
+            need.add(sym)
+            if sym not in uses:
+                uses[sym] = [s for s in self.defs[sym].free_symbols if s in self.defs]
+            stack.extend(s for s in uses[sym] if s not in need)
         return [(sym, expr) for sym, expr in self.defs.items() if sym in need]
+
+    def symengine_def(self, sym):
+        """The definition of ``sym`` as a symengine expression, converted once."""
+        cache = self.notes.setdefault("_symengine_defs", {})
+        if sym not in cache:
+            from .printer import to_symengine
+
+            cache[sym] = to_symengine(self.defs[sym])
+        return cache[sym]
 
 
 def _flatten(outputs):
