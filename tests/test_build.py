@@ -328,3 +328,29 @@ def test_a_killed_or_silent_compiler_is_reported_as_such(cache, tmp_path, monkey
     with pytest.raises(BuildError, match="failed without saying why; check that CC"):
         compile_adder("adder_silent", adder_sources("adder_silent"))
     assert leftovers(cache) == []
+
+
+@pytest.mark.skipif(os.name == "nt", reason="SIGKILL and a POSIX shell")
+def test_a_build_killed_midway_leaves_nothing_that_stops_the_next(cache, tmp_path):
+    import signal
+    import time
+
+    # a compiler that takes its time, so the build can be killed while it runs
+    real = build.find_c_compiler()[1]
+    slow = _fake_compiler(tmp_path, f'sleep 2\nexec "{real}" "$@"')
+    code = ("import os\nfrom appell import extensions as build\nfrom test_sources import sources\n"
+            "build.compile_library('adder_killed_build', sources)\n")
+    cwd = _write_sources_module(tmp_path, adder_sources("adder_killed_build"))
+    env = dict(os.environ, APPELL_CACHE=str(cache), CC=slow)
+    env["PYTHONPATH"] = os.pathsep.join([SRC, env.get("PYTHONPATH", "")])
+    proc = subprocess.Popen([sys.executable, "-c", code], cwd=cwd, env=env, start_new_session=True)
+    deadline = time.time() + 60
+    while not list(cache.glob(".adder_killed_build-*-tmp-*")) and time.time() < deadline:
+        time.sleep(0.05)  # wait until the build has its temporary directory
+    assert list(cache.glob(".adder_killed_build-*-tmp-*")), "the build never started"
+    os.killpg(proc.pid, signal.SIGKILL)  # the builder and its compilers, as an OOM killer would
+    proc.wait(timeout=30)
+    assert build_dirs(cache, "adder_killed_build") == []  # no half build took the entry's place
+    mod = compile_adder("adder_killed_build", adder_sources("adder_killed_build"))  # the lock died with it
+    assert mod.add(1.0, 2.0) == 3.0
+    assert leftovers(cache) == []  # the dead build's temporary directory was cleared

@@ -362,15 +362,33 @@ def waiting_lock(path, say, waiting: str):
         lock.release()
 
 
+def _remove_dead_builds(root: Path, own_tag: str) -> None:
+    """Remove the temporary directories that builds which died left in the cache: those of our own
+    tag (we hold its lock) and those of any other tag whose lock nobody holds."""
+    from filelock import FileLock, Timeout
+
+    for stale in root.glob(".*-tmp-*"):
+        tag = stale.name[1:].rsplit("-tmp-", 1)[0]
+        if tag == own_tag:
+            shutil.rmtree(stale, ignore_errors=True)
+            continue
+        lock = FileLock(str(root / f"{tag}.lock"))
+        try:
+            lock.acquire(timeout=0)
+        except Timeout:
+            continue  # that build is alive
+        try:
+            shutil.rmtree(stale, ignore_errors=True)
+        finally:
+            lock.release()
+
+
 def _build_locked(root, tag, target, module_name, sources, key, say, jobs) -> None:
     with waiting_lock(root / f"{tag}.lock", say, f"waiting for another process building {module_name} ..."):
         if _is_complete(target, module_name):
             return
         _check_compiler(module_name)
-        # Temporary directories of this tag left by a build that died are ours
-        # to remove: nobody else can be using them while we hold the lock.
-        for stale in root.glob(f".{tag}-tmp-*"):
-            shutil.rmtree(stale, ignore_errors=True)
+        _remove_dead_builds(root, tag)
         tmp = Path(tempfile.mkdtemp(prefix=f".{tag}-tmp-", dir=root))
         os.chmod(tmp, 0o755)  # mkdtemp makes it private; the cache entry should not be
         try:
