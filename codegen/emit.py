@@ -44,7 +44,7 @@ class EmittedFunction:
     allocation, which is what compilers spend their time on in long
     straight-line code, then works on one part at a time, and the parts are
     compiled in parallel in translation units of their own. A single
-    expression larger than :data:`STATEMENT_OPS` (the long sums of shape
+    expression larger than :data:`STATEMENT_NODES` nodes (the long sums of shape
     integrals of a flexible link) is first cut into partial sums.
     """
 
@@ -53,7 +53,6 @@ class EmittedFunction:
     ops: Counter
     parts: list = field(default_factory=list)  # (operations, C text of one part function)
     nwork: int = 0
-    statements: int = 0
 
 
 #: Operations of one part function before the next begins (measured in benchmarks/build_levers.py).
@@ -206,8 +205,8 @@ def emit_function(eom, fn: Function, names: dict, part_ops: int | None = None) -
     spelled.update((s.name, local[s]) for s in local if s.name not in spelled)
     printer = CPrinter(spelled)
 
-    lines, weights = [], [0] * nparts
-    for i, (sym, out) in enumerate(statements):
+    lines = []
+    for sym, out in statements:
         if sym is None:
             target, e = outputs[out]
             lines.append(f"{INDENT}{target} = {printer.doprint(e)};")
@@ -216,9 +215,10 @@ def emit_function(eom, fn: Function, names: dict, part_ops: int | None = None) -
         else:
             lines.append(f"{INDENT}const double {local[sym]} = {printer.doprint(assign[sym])};")
     if nparts == 1:
-        return EmittedFunction(fn.name, "\n".join(lines), ops, statements=len(lines))
-    for i, w in enumerate(cost):
-        weights[chunk[i]] += w
+        return EmittedFunction(fn.name, "\n".join(lines), ops)
+    weights = [0] * nparts
+    for c, w in zip(chunk, cost):
+        weights[c] += w
     args = _arg_names(fn.params)
     voids = " ".join(f"(void){a};" for a in args)
     parts, calls = [], [f"{INDENT}double w[{max(nwork, 1)}];"]  # ISO C has no arrays of size 0
@@ -228,7 +228,7 @@ def emit_function(eom, fn: Function, names: dict, part_ops: int | None = None) -
         parts.append((weights[c], f"APPELL_PART void {pname}({fn.params}, double *APPELL_RESTRICT w)\n{{\n"
                                   f"{INDENT}{voids}\n" + "\n".join(body) + "\n}\n"))
         calls.append(f"{INDENT}{pname}({', '.join(args)}, w);")
-    return EmittedFunction(fn.name, "\n".join(calls), ops, parts, nwork, len(lines))
+    return EmittedFunction(fn.name, "\n".join(calls), ops, parts, nwork)
 
 
 def input_names(eom) -> dict:
@@ -321,7 +321,8 @@ def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None 
 
     prefix = module_name
     names = input_names(eom)
-    emitted = [emit_function(eom, fn, names, part_ops) for fn in functions(eom, prefix)]
+    fns = functions(eom, prefix)
+    emitted = [emit_function(eom, fn, names, part_ops) for fn in fns]
     parts = [emit_function(eom, fn, names, part_ops) for fn in functions(eom, prefix, True)] \
         if count_parts else []
     lay = eom.layout
@@ -378,7 +379,7 @@ def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None 
     }
     body = {f"body_{e.name[len(prefix) + 1:]}": e.body for e in emitted}
     prototypes = [f"void {e.name}_part{k}({fn.params}, double *APPELL_RESTRICT w);"
-                  for e, fn in zip(emitted, functions(eom, prefix)) for k in range(len(e.parts))]
+                  for e, fn in zip(emitted, fns) for k in range(len(e.parts))]
     prelude = "\n" + _PART_MACROS + "\n\n/* the parts of the long functions, in " + ", ".join(units) + " */\n" \
         + "\n".join(prototypes) + "\n" if prototypes else ""
     header = _template("model.h.tmpl").substitute(subs)
@@ -386,8 +387,7 @@ def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None 
                                                   metadata=_c_literal(json.dumps(metadata, sort_keys=True)),
                                                   part_prelude=prelude)
     files = {f"{module_name}.c": source, f"{module_name}.h": header, **units}
-    return files, {"ops": ops, "stamp": stamp, "units": len(units) + 1,
-                   "statements": {e.name[len(prefix) + 1:]: e.statements for e in emitted}}
+    return files, {"ops": ops, "stamp": stamp, "units": len(units) + 1}
 
 
 def _units(module_name: str, emitted) -> dict:

@@ -43,6 +43,9 @@ class EquationsOfMotion:
     reactions: list = field(default_factory=list)  # 6 per link: force, moment at the collar, collar frame
     seconds: float = 0.0
     notes: dict = field(default_factory=dict)
+    # found once per model by needed_defs / symengine_def, shared by every emitted function
+    _uses: dict = field(default_factory=dict, repr=False, compare=False)
+    _symengine: dict = field(default_factory=dict, repr=False, compare=False)
 
     @classmethod
     def assemble(cls, formulation, layout, symbols, builder, links, *, mass_matrix, inertial, inertial_bias,
@@ -108,7 +111,7 @@ class EquationsOfMotion:
 
     def needed_defs(self, outputs):
         """The definitions ``outputs`` depend on, in definition order."""
-        uses = self.notes.setdefault("_def_uses", {})  # definition -> the definitions it uses, found once
+        uses = self._uses  # definition -> the definitions it uses
         need = set()
         stack = [s for e in _flatten(outputs) for s in sp.sympify(e).free_symbols if s in self.defs]
         while stack:
@@ -123,12 +126,11 @@ class EquationsOfMotion:
 
     def symengine_def(self, sym):
         """The definition of ``sym`` as a symengine expression, converted once."""
-        cache = self.notes.setdefault("_symengine_defs", {})
-        if sym not in cache:
+        if sym not in self._symengine:
             from .printer import to_symengine
 
-            cache[sym] = to_symengine(self.defs[sym])
-        return cache[sym]
+            self._symengine[sym] = to_symengine(self.defs[sym])
+        return self._symengine[sym]
 
 
 def _flatten(outputs):

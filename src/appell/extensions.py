@@ -316,13 +316,16 @@ def compile_library(module_name: str, sources: dict[str, str], *, progress: Call
     there is none.
     """
     _check_sources(module_name, sources)
-    key = build_key(sources)
-    say = progress or (lambda message: None)
+    return _library_dir(module_name, sources, build_key(sources), progress, jobs)
+
+
+def _library_dir(module_name, sources, key, progress, jobs) -> Path:
     root = cache_dir()
     tag = f"{module_name}-{key[:16]}"
     target = root / tag
     if not _is_complete(target, module_name):
-        _build_locked(root, tag, target, module_name, sources, key, say, jobs or default_jobs())
+        _build_locked(root, tag, target, module_name, sources, key, progress or (lambda message: None),
+                      jobs or default_jobs())
     return target
 
 
@@ -339,7 +342,7 @@ def compile_module(module_name: str, sources: dict[str, str], *, progress: Calla
         cached = _LOADED.get((module_name, key))
         if cached is not None:
             return cached
-        target = compile_library(module_name, sources, progress=progress, jobs=jobs)
+        target = _library_dir(module_name, sources, key, progress, jobs)
         module = open_library(_library_file(target, module_name), module_name)
         _LOADED[(module_name, key)] = module
         return module

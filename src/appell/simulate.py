@@ -19,7 +19,6 @@ from .limits import MotionLimitError, check_prescribed, free_limits
 from .results import Result
 
 SCIPY_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
-C_METHODS = ("rk4", "dopri5")
 
 
 def _rhs_function(model, p, inputs, controllers):
@@ -98,6 +97,14 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
     rk4_method = isinstance(method, str) and method.lower() == "rk4"
     if rk4_method and dt is not None and not (np.isfinite(dt) and 0 < dt <= t_span[1] - t_span[0]):
         raise AppellError(f"dt: expected a step with 0 < dt <= t1 - t0 = {t_span[1] - t_span[0]:g} s, got {dt!r}")
+    every_step = rk4_method and dt is not None and samples is None  # output at every step of a given dt
+    dt = (dt or 1e-3) if rk4_method else dt
+    rk4_steps = max(int(np.ceil((t_span[1] - t_span[0]) / dt - 1e-9)), 1) if rk4_method else 0
+    if max_steps is not None and not (int(max_steps) == max_steps and max_steps >= 1):
+        raise AppellError(f"max_steps: expected a whole number >= 1 or None, got {max_steps!r}")
+    if max_steps is not None and rk4_steps > max_steps:
+        raise AppellError(f"dt = {dt:g} s takes {rk4_steps} RK4 steps, more than max_steps = {max_steps}; "
+                          "take a larger dt or raise max_steps")
     if x0 is None:
         x0 = model.x0.copy()
     else:
@@ -115,7 +122,12 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
             raise AppellError(f"{name}: expected a finite tolerance > 0, got {value!r}")
     pvec = model.params(p)  # overrides are checked like the spec's values before anything runs
     check_prescribed(model, pvec, t_span)  # a prescribed slide may not leave its collar
-    if t_eval is None and (samples is not None or not rk4_method or dt is None):
+    # free slides are watched: a run whose beam leaves its collar stops there
+    watch, lower, upper, strict, limits = free_limits(model, pvec)
+    for k, i in enumerate(watch):
+        if limits[k].violated(x0[i]):
+            raise AppellError(f"x0: {limits[k].describe(x0[i])}; start inside the collar")
+    if t_eval is None and not every_step:
         t_eval = np.linspace(*t_span, int(samples or 501))
     if t_eval is not None:
         t_eval = np.asarray(t_eval, dtype=float)
@@ -125,31 +137,18 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
     f, drive = _rhs_function(model, p, inputs, controllers)
     nz = drive.nz if drive is not None else 0
     x0 = np.concatenate([x0, np.zeros(nz)])
-    # free slides are watched: a run whose beam leaves its collar stops there
-    watch, lower, upper, strict, limits = free_limits(model, pvec)
-    if drive is not None:
-        drive.set_limits(watch, lower, upper, strict)
-    for k, i in enumerate(watch):
-        if limits[k].violated(x0[i]):
-            raise AppellError(f"x0: {limits[k].describe(x0[i])}; start inside the collar")
     events = [_limit_event(i, bound, side) for i, lo, hi in zip(watch, lower, upper)
               for bound, side in ((lo, 1.0), (hi, -1.0))]
-    start = time.perf_counter()
-    if max_steps is not None and not (int(max_steps) == max_steps and max_steps >= 1):
-        raise AppellError(f"max_steps: expected a whole number >= 1 or None, got {max_steps!r}")
-    if rk4_method and max_steps is not None:
-        steps = int(np.ceil((t_span[1] - t_span[0]) / (dt or 1e-3) - 1e-9))
-        if steps > max_steps:
-            raise AppellError(f"dt = {dt or 1e-3:g} s takes {steps} RK4 steps, more than max_steps = {max_steps}; "
-                              "take a larger dt or raise max_steps")
     from ._drive import TooManySteps
 
-    if drive is not None:
-        drive.reset_count()
-        drive.max_nfev = 0 if max_steps is None or rk4_method or method == "dopri5" else 13 * int(max_steps)
+    start = time.perf_counter()
     try:
-        t, x, stats = _integrate(model, f, drive, method, rk4_method, t_span, x0, t_eval, dt, rtol, atol,
-                                 dict(options, max_steps=max_steps), events, watch, limits, pvec, nz, inputs)
+        if drive is not None:
+            drive.set_limits(watch, lower, upper, strict)
+            drive.reset_count()
+            drive.max_nfev = 0 if max_steps is None or rk4_method or method == "dopri5" else 13 * int(max_steps)
+        t, x, stats = _integrate(model, f, drive, method, rk4_method, rk4_steps, t_span, x0, t_eval, dt, rtol,
+                                 atol, dict(options, max_steps=max_steps), events, watch, limits, pvec, nz, inputs)
     except TooManySteps as exc:
         count, at = exc.args
         what = "steps" if method == "dopri5" else "rhs evaluations"
@@ -157,11 +156,9 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
                           "the model is stiff for this method, or the run diverges; use method='Radau' or "
                           "'LSODA', check the parameters, or raise max_steps") from None
     finally:
-        if drive is not None:
+        if drive is not None:  # the drive may be the model's cached one: leave it unwatched and unlimited
             drive.max_nfev = 0
-        if drive is not None:
-            drive.unwatch()  # the drive may be the model's cached one: leave it unwatched
-    stats["seconds"] = time.perf_counter() - start
+            drive.unwatch()
     stats["seconds"] = time.perf_counter() - start
     if progress:
         progress(f"integrated {t_span[1] - t_span[0]:g} s in {stats['seconds']:.2f} s ({stats['nfev']} rhs calls)")
@@ -175,21 +172,20 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
     return result
 
 
-def _integrate(model, f, drive, method, rk4_method, t_span, x0, t_eval, dt, rtol, atol, options, events, watch,
-               limits, pvec, nz, inputs):
+def _integrate(model, f, drive, method, rk4_method, rk4_steps, t_span, x0, t_eval, dt, rtol, atol, options, events,
+               watch, limits, pvec, nz, inputs):
     """``(t, s, stats)`` of one run by ``method``; raises MotionLimitError when a watched slide leaves."""
     if not model.q_names:  # everything prescribed: the motion is known, nothing to integrate
         if t_eval is None:  # rk4 with dt and no output times: its step grid
-            steps = max(int(np.ceil((t_span[1] - t_span[0]) / dt - 1e-9)), 1)
-            t_eval = np.minimum(t_span[0] + dt * np.arange(steps + 1), t_span[1])
+            t_eval = np.minimum(t_span[0] + dt * np.arange(rk4_steps + 1), t_span[1])
             t_eval[-1] = t_span[1]
         return np.asarray(t_eval, float), np.zeros((len(t_eval), nz)), {"nfev": 0}
     if rk4_method and drive is not None:
-        t, x = drive.rk4(*t_span, x0, dt or 1e-3, t_eval)
-        stats = {"nfev": int(drive.nfev), "steps": max(int(np.ceil((t_span[1] - t_span[0]) / (dt or 1e-3) - 1e-9)), 1)}
+        t, x = drive.rk4(*t_span, x0, dt, t_eval)
+        stats = {"nfev": int(drive.nfev), "steps": rk4_steps}
     elif rk4_method:  # a Python u(t, x): the same steps in Python
-        t, x = rk4(f, t_span, x0, dt or 1e-3, t_eval)
-        stats = {"nfev": 4 * int(np.ceil((t_span[1] - t_span[0]) / (dt or 1e-3)))}
+        t, x = rk4(f, t_span, x0, dt, t_eval)
+        stats = {"nfev": 4 * rk4_steps + 1, "steps": rk4_steps}
     elif method == "dopri5":
         if drive is None:
             raise AppellError("method 'dopri5' runs in C on the spec's profiles and controllers; with a Python "
