@@ -69,8 +69,13 @@ def test_a_free_slide_leaving_its_collar_stops_the_run_and_keeps_it(pushed_out):
 def test_a_free_slide_must_start_inside(pushed_out):
     x0 = pushed_out.x0.copy()
     x0[pushed_out.q_names.index("boom.eta")] = 0.75
-    with pytest.raises(AppellError, match=r"x0: boom.eta = 0.75 m .* start inside the collar"):
-        appell.simulate(pushed_out, (0.0, 1.0), x0=x0)
+    for controllers in (None, []):  # [] takes the model's cached drive: a refusal must not leave it watched
+        with pytest.raises(AppellError, match=r"x0: boom.eta = 0.75 m .* start inside the collar"):
+            appell.simulate(pushed_out, (0.0, 1.0), x0=x0, controllers=controllers)
+    try:
+        pushed_out.rhs(0.0, x0)
+    except FloatingPointError:  # an indefinite mass matrix out of the collar is all that may happen
+        pass
 
 
 def test_a_users_terminal_event_ends_a_watched_run_normally(pushed_out):
