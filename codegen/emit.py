@@ -18,7 +18,7 @@ from importlib import resources
 import symengine as se
 import sympy as sp
 
-from .printer import CPrinter, cholesky_ops, count_ops, to_symengine, total
+from .printer import CPrinter, cholesky_ops, count_ops, solve_ops, to_symengine, total
 
 INDENT = "    "
 
@@ -137,13 +137,19 @@ def emit_function(eom, fn: Function, names: dict, part_ops: int | None = None) -
     ``names`` maps input symbol names to their C spelling (:func:`input_names`);
     ``part_ops`` overrides :data:`PART_OPS` (for measurements; 0: never cut).
     """
-    limit = PART_OPS if part_ops is None else part_ops
     exprs = [sp.sympify(e) for _, e in fn.outputs]
-    defs = eom.needed_defs(exprs)
-    converted = [eom.symengine_def(sym) for sym, _ in defs] + [to_symengine(e) for e in exprs]
+    defs = [(se.Symbol(sym.name), eom.symengine_def(sym)) for sym, _ in eom.needed_defs(exprs)]
+    return emit_converted(fn, defs, [to_symengine(e) for e in exprs], names, part_ops)
+
+
+def emit_converted(fn: Function, defs: list, exprs: list, names: dict, part_ops: int | None = None) -> EmittedFunction:
+    """:func:`emit_function` of outputs ``exprs`` (symengine, over ``fn.outputs``' targets) that use
+    the ordered intermediates ``defs`` (``(symengine symbol, expression)``)."""
+    limit = PART_OPS if part_ops is None else part_ops
+    converted = [e for _, e in defs] + list(exprs)
     reps, reduced = se.cse(converted)
     assign = dict(reps)
-    assign.update((se.Symbol(sym.name), e) for (sym, _), e in zip(defs, reduced[: len(defs)]))
+    assign.update((sym, e) for (sym, _), e in zip(defs, reduced[: len(defs)]))
     outputs = [(target, e) for (target, _), e in zip(fn.outputs, reduced[len(defs):])]
     order = {s: k for k, s in enumerate(assign)}
     if limit:
@@ -309,13 +315,98 @@ _PART_MACROS = """#if defined(__GNUC__)
 #define APPELL_RESTRICT restrict"""
 
 
-def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None = None) -> tuple[dict, dict]:
+_JACOBIAN_FUNCTIONS = """
+/* d tau / d [q, q_dot] of the free coordinates' inverse dynamics at fixed qdd (nq x 2 nq, row-major):
+ * the chain rule through the recursion, emitted by appell.codegen.derivatives. */
+void ${prefix}_id_jacobian(double t, const double *x, const double *qdd, const double *pr, const double *p,
+                           double *jac)
+{
+    (void)t; (void)x; (void)qdd; (void)pr; (void)p; (void)jac;
+${body}
+}
+
+/* d xdot / d x of rhs (2 nq x 2 nq, row-major) when the inputs change with the state as dudx (nq x 2 nq,
+ * row-major; NULL: fixed inputs): M qdd = f with f = u - tau(qdd = 0) gives
+ * d qdd / dx = M^-1 (du/dx - d tau/dx at the current qdd). minv (nq x nq; NULL: not wanted) receives M^-1,
+ * the derivative of qdd with respect to u. Returns 0, or k > 0 if M is not positive definite at pivot k. */
+int ${prefix}_jacobian(double t, const double *x, const double *pr, const double *p, const double *u,
+                       const double *dudx, double *jac, double *minv)
+{
+    enum { NQ = ${PREFIX}_NQ, NX = 2 * ${PREFIX}_NQ };
+    double work[NQ > 0 ? NQ * NQ : 1], xdot[NQ > 0 ? NX : 1], did[NQ > 0 ? NQ * NX : 1], b[NQ > 0 ? NQ : 1];
+    ${prefix}_rhs_terms(t, x, pr, p, u, work, xdot);
+    int rc = ${prefix}_cholesky(NQ, work);
+    if (rc) return rc;
+    ${prefix}_cholesky_apply(NQ, work, xdot + NQ);
+    ${prefix}_id_jacobian(t, x, xdot + NQ, pr, p, did);
+    for (int i = 0; i < NQ; ++i)
+        for (int j = 0; j < NX; ++j) jac[i * NX + j] = (j == NQ + i) ? 1.0 : 0.0;
+    for (int j = 0; j < NX; ++j) {
+        for (int i = 0; i < NQ; ++i) b[i] = (dudx ? dudx[i * NX + j] : 0.0) - did[i * NX + j];
+        ${prefix}_cholesky_apply(NQ, work, b);
+        for (int i = 0; i < NQ; ++i) jac[(NQ + i) * NX + j] = b[i];
+    }
+    if (minv)
+        for (int j = 0; j < NQ; ++j) {
+            for (int i = 0; i < NQ; ++i) b[i] = (i == j) ? 1.0 : 0.0;
+            ${prefix}_cholesky_apply(NQ, work, b);
+            for (int i = 0; i < NQ; ++i) minv[i * NQ + j] = b[i];
+        }
+    return 0;
+}
+
+/* d points / d q ((3 npoints + ndeflections) x nq, row-major): the derivatives of ${prefix}_points. */
+void ${prefix}_points_jacobian(double t, const double *x, const double *pr, const double *p, double *jac)
+{
+    (void)t; (void)x; (void)pr; (void)p; (void)jac;
+${points_body}
+}
+"""
+
+_JACOBIAN_PROTOTYPES = """/* d tau / d [q, q_dot] (nq x 2 nq) of the free coordinates' inverse dynamics at fixed qdd (nq). */
+void ${prefix}_id_jacobian(double t, const double *x, const double *qdd, const double *pr, const double *p,
+                           double *jac);
+/* d xdot / d x (2 nq x 2 nq) of rhs, the inputs changing with the state as dudx (nq x 2 nq, or NULL for
+ * fixed inputs); minv (nq x nq, or NULL) receives M^-1 = d qdd / d u. Returns 0, or k > 0 as rhs. */
+int ${prefix}_jacobian(double t, const double *x, const double *pr, const double *p, const double *u,
+                       const double *dudx, double *jac, double *minv);
+/* d points / d q ((3 npoints + ndeflections) x nq) of ${prefix}_points. */
+void ${prefix}_points_jacobian(double t, const double *x, const double *pr, const double *p, double *jac);
+"""
+
+
+def jacobian_functions(eom, prefix: str, names: dict, part_ops: int | None = None):
+    """``[(Function, EmittedFunction)]`` of ``<prefix>_id_jacobian`` and ``<prefix>_points_jacobian``:
+    the forward derivatives (:mod:`appell.codegen.derivatives`) of the free coordinates' inverse
+    dynamics along q and q_dot, and of the points along q."""
+    from .derivatives import forward_derivatives
+
+    s = eom.symbols
+    nq = len(s.q)
+    out = []
+    for fname, args, outputs, directions, doc in [
+        ("id_jacobian", "double t, const double *x, const double *qdd, const double *pr, const double *p, double *jac",
+         eom.inverse_dynamics[:nq], list(s.q) + list(s.qd), "d tau / d [q, q_dot] at fixed qdd"),
+        ("points_jacobian", "double t, const double *x, const double *pr, const double *p, double *jac",
+         eom.points, list(s.q), "d points / d q"),
+    ]:
+        defs, jac = forward_derivatives(eom, outputs, directions)
+        nd = len(directions)
+        fn = Function(f"{prefix}_{fname}", args,
+                      [(f"jac[{i * nd + j}]", None) for i in range(len(outputs)) for j in range(nd)], doc)
+        out.append((fn, emit_converted(fn, defs, [e for row in jac for e in row], names, part_ops)))
+    return out
+
+
+def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None = None,
+         jacobian: bool = False) -> tuple[dict, dict]:
     """C source and header of ``eom``, and the translation units of its long functions' parts;
     returns ``(files, info)``.
 
     ``count_parts`` also counts the operations of the mass matrix and of the forcing
     alone (each with its own CSE; costs extra emission time, changes no file).
     ``part_ops`` overrides :data:`PART_OPS` (for measurements; 0 never cuts a function).
+    ``jacobian`` adds the analytic derivatives (``id_jacobian`` and ``jacobian``).
     """
     import appell
 
@@ -323,6 +414,10 @@ def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None 
     names = input_names(eom)
     fns = functions(eom, prefix)
     emitted = [emit_function(eom, fn, names, part_ops) for fn in fns]
+    if jacobian:
+        for jfn, jem in jacobian_functions(eom, prefix, names, part_ops):
+            fns.append(jfn)
+            emitted.append(jem)
     parts = [emit_function(eom, fn, names, part_ops) for fn in functions(eom, prefix, True)] \
         if count_parts else []
     lay = eom.layout
@@ -331,6 +426,9 @@ def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None 
     chol = cholesky_ops(nq)
     ops["rhs"] = dict(sorted((Counter(ops["rhs_terms"]) + chol).items()))
     ops["cholesky"] = dict(sorted(chol.items()))
+    if jacobian:  # rhs, then 2 nq solves (and nq for M^-1 when asked, not counted)
+        solves = Counter({k: 2 * nq * v for k, v in solve_ops(nq).items()})
+        ops["jacobian"] = dict(sorted((Counter(ops["rhs"]) + Counter(ops["id_jacobian"]) + solves).items()))
     header_ops = dict(ops)
     ops.update({e.name[len(prefix) + 1 :]: dict(sorted(e.ops.items())) for e in parts})
     op_lines = "\n".join(
@@ -378,12 +476,21 @@ def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None 
         "units": len(units) + 1,
     }
     body = {f"body_{e.name[len(prefix) + 1:]}": e.body for e in emitted}
+    jac_bodies = dict(body=body.pop("body_id_jacobian", None), points_body=body.pop("body_points_jacobian", None))
+    jacobian_subs = dict(
+        jacobian_functions=string.Template(_JACOBIAN_FUNCTIONS).substitute(subs, **jac_bodies) if jacobian else "",
+        jacobian_entries=(f"{prefix}_id_jacobian,\n    {prefix}_jacobian,\n    {prefix}_points_jacobian,"
+                          if jacobian else "NULL,\n    NULL,\n    NULL,"),
+    )
+    metadata["jacobian"] = bool(jacobian)
     prototypes = [f"void {e.name}_part{k}({fn.params}, double *APPELL_RESTRICT w);"
                   for e, fn in zip(emitted, fns) for k in range(len(e.parts))]
     prelude = "\n" + _PART_MACROS + "\n\n/* the parts of the long functions, in " + ", ".join(units) + " */\n" \
         + "\n".join(prototypes) + "\n" if prototypes else ""
-    header = _template("model.h.tmpl").substitute(subs)
-    source = _template("model.c.tmpl").substitute(subs, **body, names_array=_c_strings(eom.param_names),
+    header = _template("model.h.tmpl").substitute(
+        subs, jacobian_prototypes=string.Template(_JACOBIAN_PROTOTYPES).substitute(subs) if jacobian else "")
+    source = _template("model.c.tmpl").substitute(subs, **body, **jacobian_subs,
+                                                  names_array=_c_strings(eom.param_names),
                                                   metadata=_c_literal(json.dumps(metadata, sort_keys=True)),
                                                   part_prelude=prelude)
     files = {f"{module_name}.c": source, f"{module_name}.h": header, **units}

@@ -1,4 +1,4 @@
-"""Spec -> equations of motion -> C, header and Cython wrapper sources."""
+"""Spec -> equations of motion -> C sources and header."""
 
 from __future__ import annotations
 
@@ -27,16 +27,18 @@ def derive(spec, formulation: str = "gibbs-appell"):
     return add_joint_models(module.derive(spec.validate()), spec)
 
 
-def generate(spec, formulation, module_name, model_id, progress=None, count_parts=False):
-    """``(files, info)``: the sources of ``module_name`` and the timings and op counts."""
+def generate(spec, formulation, module_name, model_id, progress=None, count_parts=False, jacobian=False):
+    """``(files, info)``: the sources of ``module_name`` and the timings and op counts; ``jacobian``
+    adds the analytic derivatives."""
     say = progress or (lambda msg: None)
     t0 = time.perf_counter()
     say(f"deriving {spec.name} ({formulation}, {len(spec.links)} links) ...")
     eom = derive(spec, formulation)
     eom.notes["model_id"] = model_id
     t1 = time.perf_counter()
-    say(f"derived in {t1 - t0:.2f} s ({len(eom.defs)} intermediates); emitting C ...")
-    files, info = emit(eom, module_name, count_parts)
+    say(f"derived in {t1 - t0:.2f} s ({len(eom.defs)} intermediates); emitting C"
+        + (" with the Jacobian ..." if jacobian else " ..."))
+    files, info = emit(eom, module_name, count_parts, jacobian=jacobian)
     t2 = time.perf_counter()
     say(f"emitted in {t2 - t1:.2f} s ({info['units']} C files, rhs {sum(info['ops']['rhs'].values())} ops)")
     info.update(derive_seconds=t1 - t0, emit_seconds=t2 - t1, eom=eom)

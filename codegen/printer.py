@@ -220,7 +220,13 @@ def cholesky_ops(n: int) -> Counter:
             ops["mul"] += j
             ops["add"] += j
             ops["div"] += 1
-    for i in range(n):  # forward and backward substitution
+    return ops + solve_ops(n)
+
+
+def solve_ops(n: int) -> Counter:
+    """Operations of the forward and backward substitution with a Cholesky factor of order ``n``."""
+    ops = Counter()
+    for i in range(n):
         ops["mul"] += 2 * i
         ops["add"] += 2 * i
         ops["div"] += 2

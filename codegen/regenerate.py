@@ -27,10 +27,10 @@ def expected(root: Path) -> dict[Path, str]:
     files = {}
     for toml in sorted((root / "examples").glob("*.toml")):
         spec = Spec.from_toml(toml)
-        name = module_name(spec, FORMULATION)
+        name = module_name(spec, FORMULATION, jacobian=True)
         if any(rel.parts[0] == name for rel in files):
             continue  # several examples may be parameter sets of one model (same topology, same code)
-        sources, _ = generate_sources(spec, FORMULATION)
+        sources, _ = generate_sources(spec, FORMULATION, jacobian=True)
         for fname, text in sources.items():
             files[Path(name) / fname] = text
     return files

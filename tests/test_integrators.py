@@ -1,4 +1,4 @@
-"""The integrators in C (appell._drive: ``rk4``, ``dopri5``) against scipy and known solutions."""
+"""The integrators in C (appell._drive: ``rk4``, ``dopri5``, ``radau5``) against scipy and known solutions."""
 
 import math
 from pathlib import Path
@@ -167,3 +167,80 @@ def test_a_run_past_max_steps_stops_with_a_message(presets):
     assert appell.simulate(model, (0.0, 0.2), method="dopri5", max_steps=None, samples=3).t[-1] == 0.2
     with pytest.raises(AppellError, match="max_steps"):
         appell.simulate(model, (0.0, 0.2), max_steps=0)
+
+
+# -- radau5 and the analytic Jacobian in scipy's implicit methods ------------------------------------------
+
+
+@pytest.mark.parametrize("name, t_end", [("two_link_rp", 1.0), ("rotating_extending_link", 0.3),
+                                         ("korayem2017_two_link", 0.3)])
+def test_radau5_is_scipys_radau_in_c(presets, name, t_end):
+    """The same algorithm with the same analytic Jacobian: the same trajectory and nearly the same steps
+    (LU round-off may flip a step decision)."""
+    model = presets[name]
+    kw = dict(rtol=1e-9, atol=1e-12, samples=61)
+    ours = appell.simulate(model, (0.0, t_end), method="radau5", **kw)
+    ref = appell.simulate(model, (0.0, t_end), method="Radau", **kw)
+    assert _rel(ours.x, ref.x) < 1e-7
+    if ref.z.size:
+        assert _rel(ours.z, ref.z) < 1e-7
+    assert abs(ours.stats["nfev"] - ref.stats["nfev"]) <= 0.03 * ref.stats["nfev"] + 20
+    assert ours.stats["njev"] >= 1 and ours.stats["nlu"] >= 2 and ours.stats["steps"] > 0
+    assert set(ours.stats) >= {"nfev", "njev", "nlu", "steps", "rejected", "seconds"}
+
+
+def test_radau5_on_flexible_links_behind_flexible_joints_matches_lsoda(presets):
+    """The Korayem arm (Timoshenko links, flexible transmissions with backlash, friction, PID): stiff."""
+    model = presets["korayem2017_two_link"]
+    ours = appell.simulate(model, (0.0, 0.5), method="radau5", rtol=1e-10, atol=1e-13, samples=51)
+    ref = appell.simulate(model, (0.0, 0.5), method="LSODA", rtol=1e-10, atol=1e-13, samples=51)
+    assert _rel(ours.x, ref.x) < 1e-6
+
+
+def test_radau5_meets_its_tolerance_on_a_known_solution(two_inertia):
+    model, omega, delta0 = two_inertia
+    t_end = 5 * 2 * math.pi / omega
+    i_m, i_l = model.q_names.index("slide.eta_motor"), model.q_names.index("slide.eta")
+    for rtol, bound in ((1e-6, 1e-4), (1e-10, 1e-8)):
+        r = appell.simulate(model, (0.0, t_end), method="radau5", rtol=rtol, atol=1e-14, samples=400)
+        delta = r.x[:, i_m] - r.x[:, i_l]
+        assert np.max(np.abs(delta - delta0 * np.cos(omega * r.t))) < bound * delta0, rtol
+
+
+def test_scipys_implicit_methods_get_the_analytic_jacobian(presets):
+    model = presets["rotating_extending_link"]
+    kw = dict(rtol=1e-8, atol=1e-11, samples=21)
+    analytic = appell.simulate(model, (0.0, 0.2), method="Radau", **kw)
+    numeric = appell.simulate(model, (0.0, 0.2), method="Radau", jac=None, **kw)
+    assert _rel(analytic.x, numeric.x) < 1e-6
+    n = len(model.x_names)
+    # finite differences cost n rhs calls per Jacobian; the analytic one none
+    assert numeric.stats["nfev"] - analytic.stats["nfev"] >= n * numeric.stats["njev"] * 0.5
+    for method in ("BDF", "LSODA"):
+        r = appell.simulate(model, (0.0, 0.2), method=method, **kw)
+        assert r.stats["njev"] >= 1 and _rel(r.x, analytic.x) < 1e-5, method
+
+
+def test_progress_reports_the_simulated_time(presets, monkeypatch):
+    import importlib
+
+    monkeypatch.setattr(importlib.import_module("appell.simulate"), "PROGRESS_SECONDS", 0.0)  # every step
+    model = presets["two_link_rp"]
+    for method in ("rk4", "dopri5", "radau5"):
+        lines = []
+        appell.simulate(model, (0.0, 0.2), method=method, dt=0.01, samples=3, progress=lines.append)
+        steps = [ln for ln in lines if ln.startswith("t = ")]
+        assert len(steps) >= 5 and steps[-1] == "t = 0.2 of 0.2 s", (method, lines[-3:])
+        assert lines[-1].startswith("integrated 0.2 s in"), method
+
+
+@pytest.mark.parametrize("method", ["rk4", "dopri5", "radau5"])
+def test_a_run_that_cannot_go_on_carries_its_result_so_far(presets, method):
+    model = presets["rotating_extending_link"]
+    nan_torque = {"boom.q": appell.FromCallable(lambda t: (math.nan if t > 0.05 else 0.0, 0.0, 0.0))}
+    kw = {"dt": 1e-3} if method == "rk4" else {}
+    with pytest.raises(appell.IntegrationError, match=r"the input on boom.q is nan at t=0.05") as info:
+        appell.simulate(model, (0.0, 0.1), method=method, inputs=nan_torque, samples=101, **kw)
+    r = info.value.result
+    assert r is not None and 0.03 <= r.t[-1] <= 0.05 and np.all(np.isfinite(r.x))
+    assert info.value.t == r.t[-1]

@@ -25,6 +25,7 @@ offset), 5 table (n, t[n+1], then the cubic coefficients c0[n] .. c3[n] of
 ``sum c_k (t - t_i)^(3-k)``), 6 Python callable.
 """
 from libc.math cimport sin, cos, sqrt, fabs, ceil, pow, nextafter, isfinite, INFINITY
+from posix.time cimport clock_gettime, timespec, CLOCK_MONOTONIC
 from cpython.pycapsule cimport PyCapsule_GetPointer
 cimport numpy as cnp
 import numpy as np
@@ -33,6 +34,9 @@ cnp.import_array()
 
 ctypedef int (*rhs_fn)(double, const double *, const double *, const double *, const double *, double *) noexcept nogil
 ctypedef void (*inv_fn)(double, const double *, const double *, const double *, const double *, double *) noexcept nogil
+ctypedef void (*mass_fn)(double, const double *, const double *, const double *, double *) noexcept nogil
+ctypedef int (*jac_fn)(double, const double *, const double *, const double *, const double *, const double *,
+                       double *, double *) noexcept nogil
 
 cdef double PI = 3.14159265358979323846
 
@@ -150,6 +154,137 @@ def evaluate(int kind, data, double t):
     return out[0], out[1], out[2]
 
 
+# Radau IIA (order 5) constants, as in scipy.integrate._ivp.radau (float literals: this module divides in C)
+cdef double RC0 = (4.0 - sqrt(6.0)) / 10.0, RC1 = (4.0 + sqrt(6.0)) / 10.0
+cdef double RE0 = (-13.0 - 7.0 * sqrt(6.0)) / 3.0, RE1 = (-13.0 + 7.0 * sqrt(6.0)) / 3.0, RE2 = -1.0 / 3.0
+cdef double RMU_REAL = 3.0 + pow(3.0, 2.0 / 3.0) - pow(3.0, 1.0 / 3.0)
+cdef double RMU_CR = 3.0 + 0.5 * (pow(3.0, 1.0 / 3.0) - pow(3.0, 2.0 / 3.0))
+cdef double RMU_CI = 0.5 * (pow(3.0, 5.0 / 6.0) + pow(3.0, 7.0 / 6.0))
+cdef double RT[3][3]
+cdef double RTI[3][3]
+cdef double RP[3][3]
+RT[0][:] = [0.09443876248897524, -0.14125529502095421, 0.03002919410514742]
+RT[1][:] = [0.25021312296533332, 0.20412935229379994, -0.38294211275726192]
+RT[2][:] = [1.0, 1.0, 0.0]
+RTI[0][:] = [4.17871859155190428, 0.32768282076106237, 0.52337644549944951]
+RTI[1][:] = [-4.17871859155190428, -0.32768282076106237, 0.47662355450055044]
+RTI[2][:] = [0.50287263494578682, -2.57192694985560522, 0.59603920482822492]
+RP[0][:] = [13.0 / 3.0 + 7.0 * sqrt(6.0) / 3.0, -23.0 / 3.0 - 22.0 * sqrt(6.0) / 3.0, 10.0 / 3.0 + 5.0 * sqrt(6.0)]
+RP[1][:] = [13.0 / 3.0 - 7.0 * sqrt(6.0) / 3.0, -23.0 / 3.0 + 22.0 * sqrt(6.0) / 3.0, 10.0 / 3.0 - 5.0 * sqrt(6.0)]
+RP[2][:] = [1.0 / 3.0, -8.0 / 3.0, 10.0 / 3.0]
+DEF NEWTON_MAXITER = 6
+
+
+cdef double _now() noexcept nogil:
+    cdef timespec ts
+    clock_gettime(CLOCK_MONOTONIC, &ts)
+    return ts.tv_sec + 1e-9 * ts.tv_nsec
+
+
+cdef double _predict(double h_abs, double h_abs_old, double err, double err_old) noexcept nogil:
+    """scipy's ``predict_factor`` (Hairer & Wanner's predictive step control); ``-1`` stands for None."""
+    cdef double mult = 1.0
+    if not (err_old < 0 or h_abs_old < 0 or err == 0):
+        mult = h_abs / h_abs_old * pow(err_old / err, 0.25)
+    if err == 0:
+        return INFINITY
+    return min(1.0, mult) * pow(err, -0.25)
+
+
+cdef int _lu_real(Py_ssize_t n, double[:, ::1] A, int[::1] piv) noexcept nogil:
+    """LU with partial pivoting in place; returns 1 if singular."""
+    cdef Py_ssize_t i, j, k, p
+    cdef double big, v
+    for k in range(n):
+        p = k
+        big = fabs(A[k, k])
+        for i in range(k + 1, n):
+            if fabs(A[i, k]) > big:
+                big = fabs(A[i, k])
+                p = i
+        if big == 0.0:
+            return 1
+        piv[k] = <int>p
+        if p != k:
+            for j in range(n):
+                v = A[k, j]
+                A[k, j] = A[p, j]
+                A[p, j] = v
+        for i in range(k + 1, n):
+            A[i, k] /= A[k, k]
+            v = A[i, k]
+            if v != 0.0:
+                for j in range(k + 1, n):
+                    A[i, j] -= v * A[k, j]
+    return 0
+
+
+cdef void _solve_real(Py_ssize_t n, double[:, ::1] A, int[::1] piv, double[::1] b) noexcept nogil:
+    cdef Py_ssize_t i, k
+    cdef double v
+    for k in range(n):
+        if piv[k] != k:
+            v = b[k]
+            b[k] = b[piv[k]]
+            b[piv[k]] = v
+    for i in range(n):
+        for k in range(i):
+            b[i] -= A[i, k] * b[k]
+    for i in range(n - 1, -1, -1):
+        for k in range(i + 1, n):
+            b[i] -= A[i, k] * b[k]
+        b[i] /= A[i, i]
+
+
+cdef double _cabs1(double complex z) noexcept nogil:
+    return fabs(z.real) + fabs(z.imag)
+
+
+cdef int _lu_complex(Py_ssize_t n, double complex[:, ::1] A, int[::1] piv) noexcept nogil:
+    cdef Py_ssize_t i, j, k, p
+    cdef double big
+    cdef double complex v
+    for k in range(n):
+        p = k
+        big = _cabs1(A[k, k])
+        for i in range(k + 1, n):
+            if _cabs1(A[i, k]) > big:
+                big = _cabs1(A[i, k])
+                p = i
+        if big == 0.0:
+            return 1
+        piv[k] = <int>p
+        if p != k:
+            for j in range(n):
+                v = A[k, j]
+                A[k, j] = A[p, j]
+                A[p, j] = v
+        for i in range(k + 1, n):
+            A[i, k] = A[i, k] / A[k, k]
+            v = A[i, k]
+            if v != 0:
+                for j in range(k + 1, n):
+                    A[i, j] = A[i, j] - v * A[k, j]
+    return 0
+
+
+cdef void _solve_complex(Py_ssize_t n, double complex[:, ::1] A, int[::1] piv, double complex[::1] b) noexcept nogil:
+    cdef Py_ssize_t i, k
+    cdef double complex v
+    for k in range(n):
+        if piv[k] != k:
+            v = b[k]
+            b[k] = b[piv[k]]
+            b[piv[k]] = v
+    for i in range(n):
+        for k in range(i):
+            b[i] = b[i] - A[i, k] * b[k]
+    for i in range(n - 1, -1, -1):
+        for k in range(i + 1, n):
+            b[i] = b[i] - A[i, k] * b[k]
+        b[i] = b[i] / A[i, i]
+
+
 cdef class Drive:
     """``drive(t, s) -> s_dot`` for an integrator, ``s = [x, z]`` (see the module docstring).
 
@@ -158,6 +293,12 @@ cdef class Drive:
 
     cdef rhs_fn rhs
     cdef inv_fn inv
+    cdef mass_fn mass
+    cdef inv_fn idj  # NULL without the analytic Jacobian
+    cdef jac_fn jac
+    cdef double[::1] dudx, dudz, jx, minv, gid, mr
+    cdef readonly long njev  # Jacobian evaluations so far
+    cdef public object partial  # (t, s) computed before a C integrator failed
     cdef readonly int nq, npr, nz
     cdef double[::1] p, pr, u, x, xr, qdd, tau, err
     # profiles: kind, offset into data, for prescribed (npr), inputs (nq), references (nc)
@@ -184,6 +325,10 @@ cdef class Drive:
         self.capsule_owner = capsules
         self.rhs = <rhs_fn>PyCapsule_GetPointer(capsules["rhs"], b"appell.rhs")
         self.inv = <inv_fn>PyCapsule_GetPointer(capsules["inverse_dynamics"], b"appell.inverse_dynamics")
+        self.mass = <mass_fn>PyCapsule_GetPointer(capsules["mass_matrix"], b"appell.mass_matrix")
+        if "jacobian" in capsules:
+            self.idj = <inv_fn>PyCapsule_GetPointer(capsules["id_jacobian"], b"appell.id_jacobian")
+            self.jac = <jac_fn>PyCapsule_GetPointer(capsules["jacobian"], b"appell.jacobian")
         self.nq, self.npr = nq, npr
         self.p = np.ascontiguousarray(p, dtype=float)
         self.pr = np.zeros(3 * npr + 1)
@@ -209,8 +354,18 @@ cdef class Drive:
         self.joint_of_motor = np.ascontiguousarray(np.append(joint_of_motor, -1), dtype=np.intc)
         self.rigid_zero = np.ascontiguousarray(np.append(rigid_zero, 0), dtype=np.intc)
         self.ct_motor = np.ascontiguousarray(np.append(ct_motor, -1), dtype=np.intc)
+        self.dudx = np.zeros(2 * nq * nq + 1)
+        self.dudz = np.zeros(nq * self.nz + 1)
+        self.jx = np.zeros(4 * nq * nq + 1)
+        self.minv = np.zeros(nq * nq + 1)
+        self.gid = np.zeros(2 * nq * nq + 1)
+        self.mr = np.zeros(nq * nq + 1)
         self.set_limits([], [], [], [])
         self.names, self.pnames = (), ()
+
+    @property
+    def has_jacobian(self):
+        return self.jac != NULL
 
     def set_limits(self, index, lower, upper, strict):
         """Watch the states ``index``: ``lower < s <= upper`` (``lower <= s`` where ``strict`` is 0).
@@ -344,7 +499,7 @@ cdef class Drive:
                 if not isfinite(s[k]):
                     raise FloatingPointError(
                         f"the state is not finite at t={t:.6g} ({self._name(k % nq) if k < 2 * nq else 'a PID integral'}"
-                        f" = {s[k]}): the integration has diverged; use a stiff method (Radau, LSODA) or tighter "
+                        f" = {s[k]}): the integration has diverged; use a stiff method (radau5, LSODA) or tighter "
                         "tolerances")
                 big = max(big, fabs(s[k]))
             self._check_limits(t, s)
@@ -356,11 +511,98 @@ cdef class Drive:
             raise FloatingPointError(
                 f"mass matrix is not positive definite (pivot {rc}, {self._name(rc - 1)}) at t={t}, largest "
                 f"|state| {big:.3g}: the integration has most likely diverged; use a stiff "
-                "method (Radau, BDF, LSODA) or tighter tolerances")
+                "method (radau5, Radau, LSODA) or tighter tolerances")
         for k in range(self.nc):
             if self.zslot[k] >= 0:
                 o[2 * nq + self.zslot[k]] = self.err[k]
         return 0
+
+    cdef int _jacobian(self, double t, const double *s, double *J) except -1:
+        """``J = d/ds [x_dot, z_dot]`` (n x n, row-major, n = 2 nq + nz) at ``(t, s)``: the model's analytic
+        Jacobian with the controllers' dependence on the state (PD/PID gains, the PID integrals, and
+        computed torque through the inverse dynamics' own derivatives in its rigid limit)."""
+        cdef int nq = self.nq, nx = 2 * self.nq, nz = self.nz, n = 2 * self.nq + self.nz
+        cdef int k, i, j, c, m, a, r, ri, src, rc, any_ct = 0
+        cdef int rows[2]
+        cdef double v
+        if self.jac == NULL:
+            raise AttributeError("this drive's model library has no analytic Jacobian; call "
+                                 "model.build_jacobian() (once; cached) and make the drive again")
+        self._inputs(t, s, s + nx)
+        for i in range(nq * nx):
+            self.dudx[i] = 0.0
+        for i in range(nq * nz):
+            self.dudz[i] = 0.0
+        for k in range(self.nc):
+            m, a = self.measure[k], self.act[k]
+            if self.law[k] == LAW_PID:
+                self.dudx[a * nx + m] -= self.kp[k]
+                self.dudx[a * nx + nq + m] -= self.kd[k]
+                if self.zslot[k] >= 0:
+                    self.dudz[a * nz + self.zslot[k]] += self.ki[k]
+            else:
+                any_ct = 1
+        if any_ct:  # tau = ID(xr(x), qdd_ref(x)): d tau = dID/dxr dxr/dx + M(xr) dqdd_ref/dx
+            self.idj(t, &self.xr[0], &self.qdd[0], &self.pr[0], &self.p[0], &self.gid[0])
+            self.mass(t, &self.xr[0], &self.pr[0], &self.p[0], &self.mr[0])
+            for k in range(self.nc):
+                if self.law[k] != LAW_COMPUTED_TORQUE:
+                    continue
+                m, a = self.measure[k], self.act[k]
+                rows[0], rows[1] = m, self.ct_motor[k]
+                for ri in range(2):
+                    r = rows[ri]
+                    if r < 0:
+                        continue
+                    for j in range(nx):  # through xr: each xr[j] copies one state entry, or is zero
+                        src = j
+                        if self.rigid_zero[j % nq]:
+                            src = -1
+                        c = self.joint_of_motor[j % nq]
+                        if c >= 0:
+                            src = c + (nq if j >= nq else 0)
+                        if src >= 0:
+                            self.dudx[a * nx + src] += self.gid[r * nx + j]
+                    for i in range(nq):  # through qdd_ref: -kp, -kd on each measured coordinate (a motor moves
+                        v = self.mr[r * nq + i]  # with its joint)
+                        c = self.joint_of_motor[i]
+                        for j in range(self.nc):
+                            src = self.measure[j]
+                            if self.law[j] == LAW_COMPUTED_TORQUE and (src == i or (c >= 0 and src == c)):
+                                self.dudx[a * nx + src] -= v * self.kp[j]
+                                self.dudx[a * nx + nq + src] -= v * self.kd[j]
+        rc = self.jac(t, s, &self.pr[0], &self.p[0], &self.u[0], &self.dudx[0], &self.jx[0], &self.minv[0])
+        self.njev += 1
+        if rc:
+            raise FloatingPointError(f"mass matrix is not positive definite (pivot {rc}, {self._name(rc - 1)}) "
+                                     f"at t={t:.6g}: the Jacobian cannot be formed there")
+        for i in range(n * n):
+            J[i] = 0.0
+        for i in range(nx):
+            for j in range(nx):
+                J[i * n + j] = self.jx[i * nx + j]
+        for i in range(nq):  # d qdd / d z = M^-1 du/dz
+            for j in range(nz):
+                v = 0.0
+                for k in range(nq):
+                    v += self.minv[i * nq + k] * self.dudz[k * nz + j]
+                J[(nq + i) * n + nx + j] = v
+        for k in range(self.nc):  # z_dot = reference - measured
+            if self.zslot[k] >= 0:
+                J[(nx + self.zslot[k]) * n + self.measure[k]] = -1.0
+        return 0
+
+    def jacobian(self, double t, s):
+        """``d/ds`` of :meth:`__call__` at ``(t, s)``: an (n, n) array (see ``_jacobian``)."""
+        cdef Py_ssize_t n = 2 * self.nq + self.nz
+        cdef double[::1] sv = np.ascontiguousarray(s, dtype=float)
+        if sv.shape[0] != n:
+            raise ValueError(f"state: expected {n} values, got shape {np.shape(s)}")
+        out = np.empty((n, n))
+        cdef double[:, ::1] o = out
+        if n:
+            self._jacobian(t, &sv[0], &o[0, 0])
+        return out
 
     def __call__(self, double t, s):
         cdef int nq = self.nq
@@ -382,13 +624,14 @@ cdef class Drive:
         return out
 
     # -- integrators in C ---------------------------------------------------------
-    def rk4(self, double t0, double t1, s0, double dt, t_eval=None):
+    def rk4(self, double t0, double t1, s0, double dt, t_eval=None, progress=None, double progress_every=0.25):
         """Classical Runge–Kutta of order 4 with fixed step ``dt``, the last step shortened to end at
         ``t1``, in C. Returns ``(t, s)``: at every step, or at ``t_eval`` (ascending, within
         ``[t0, t1]``) by cubic Hermite interpolation of the steps. ``nfev`` counts the calls."""
         cdef Py_ssize_t n = 2 * self.nq + self.nz, i, k, m = 0, j = 0
         cdef long nsteps = max(<long>ceil((t1 - t0) / dt - 1e-9), 1)
         cdef double t, tn, h, sx, h00, h10, h01, h11
+        cdef double last_report = _now()
         if np.shape(s0) != (n,):
             raise ValueError(f"state: expected {n} values, got shape {np.shape(s0)}")
         cdef double[::1] x = np.array(s0, dtype=float), xn = np.empty(n), k1 = np.empty(n), k2 = np.empty(n)
@@ -443,15 +686,22 @@ cdef class Drive:
                         j += 1
                 x[:] = xn
                 k1[:] = fn
+                if progress is not None and _now() - last_report >= progress_every:
+                    last_report = _now()
+                    progress(tn)
         except LeftCollar:  # the run up to the last output before the watched coordinate left
             keep = j if dense else k + (1 if self.left_t > t0 else 0)
             return np.asarray(te)[:keep].copy(), result[:keep]
+        except (FloatingPointError, TooManySteps):
+            keep = j if dense else k
+            self.partial = (np.asarray(te)[:keep].copy(), result[:keep].copy())
+            raise
         if not dense:
             out[nsteps, :] = x
         return np.asarray(te).copy(), result
 
     def dopri5(self, double t0, double t1, s0, double rtol, atol, t_eval, double max_step=INFINITY,
-               double first_step=0.0, long max_steps=0):
+               double first_step=0.0, long max_steps=0, progress=None, double progress_every=0.25):
         """Dormand–Prince 5(4) with adaptive steps and its quartic dense output, in C: the algorithm of
         scipy's ``RK45`` (same tableau, error norm, step control and first step), so the two agree to
         round-off. Returns ``(t_eval, s, stats)`` with ``steps`` and ``rejected`` in ``stats``."""
@@ -474,6 +724,7 @@ cdef class Drive:
         cdef double C[6]
         cdef double E[7]
         cdef double P[7][4]
+        cdef double last_report = _now()
         _tableau(A, B, C, E, P)
         self.left_which = -1
         try:
@@ -577,13 +828,278 @@ cdef class Drive:
                 t = t_new
                 y[:] = y_new
                 K[0, :] = K[6, :]
+                if progress is not None and _now() - last_report >= progress_every:
+                    last_report = _now()
+                    progress(t)
         except LeftCollar:  # the run up to the last output before the watched coordinate left
             return np.asarray(te)[:j].copy(), result[:j], {"steps": steps, "rejected": nrejected}
+        except (FloatingPointError, TooManySteps):
+            self.partial = (np.asarray(te)[:j].copy(), result[:j].copy())
+            raise
         return np.asarray(te).copy(), result, {"steps": steps, "rejected": nrejected}
 
+    def radau5(self, double t0, double t1, s0, double rtol, atol, t_eval, double max_step=INFINITY,
+               double first_step=0.0, long max_steps=0, progress=None, double progress_every=0.25):
+        """Radau IIA of order 5 (three stages, implicit) with the analytic Jacobian, in C: the algorithm of
+        scipy's ``Radau`` (Hairer & Wanner, Sec. IV.8: simplified Newton on the eigen-decomposed
+        collocation system, a real and a complex LU, the same error estimate, step control, Jacobian
+        reuse and cubic dense output), so the two agree to round-off when scipy is given the same
+        Jacobian. Returns ``(t_eval, s, stats)`` with ``steps``, ``rejected``, ``njev``, ``nlu``."""
+        cdef Py_ssize_t n = 2 * self.nq + self.nz, i, j, k, m, je = 0
+        cdef double t = t0, t_new, h, h_abs, h_abs_start, h_abs_old = -1.0, err_old = -1.0, err_norm = 0.0
+        cdef double min_step, newton_tol, safety, factor, rate, xx, sc, d0, d1, d2, h0, h1, px
+        cdef double ch0, ch1, ch2, t_prev = t0, h_prev = 1.0, dnorm
+        cdef bint converged, accepted, rejected, current_jac, lu_ok = False, have_sol = False, recompute
+        cdef int n_iter = 0
+        cdef long steps = 0, nrejected = 0, nlu = 0
+        if np.shape(s0) != (n,) or n == 0:
+            raise ValueError(f"state: expected {n} values (at least one), got shape {np.shape(s0)}")
+        if self.jac == NULL:
+            raise AttributeError("radau5 needs the analytic Jacobian; call model.build_jacobian() (once; cached) "
+                                 "and make the drive again")
+        cdef double[::1] y = np.array(s0, dtype=float), y_new = np.empty(n), f = np.empty(n), fn = np.empty(n)
+        cdef double[::1] tmp = np.empty(n), sc_v = np.empty(n), ze = np.empty(n), er = np.empty(n)
+        cdef double[::1] at = np.broadcast_to(np.asarray(atol, dtype=float), (n,)).copy(), y_prev = np.empty(n)
+        cdef double[:, ::1] J = np.zeros((n, n)), LR = np.zeros((n, n))
+        cdef double complex[:, ::1] LC = np.zeros((n, n), dtype=complex)
+        cdef double complex[::1] fc = np.empty(n, dtype=complex)
+        cdef int[::1] pr_ = np.zeros(n, dtype=np.intc), pc_ = np.zeros(n, dtype=np.intc)
+        cdef double[:, ::1] Z = np.zeros((3, n)), W = np.zeros((3, n)), F = np.zeros((3, n)), Q = np.zeros((n, 3))
+        cdef double[:, ::1] dW = np.zeros((3, n))
+        cdef double[::1] te = np.ascontiguousarray(t_eval, dtype=float)
+        m = te.shape[0]
+        result = np.empty((m, n))
+        cdef double[:, ::1] out = result
+        cdef double complex mu_c
+        cdef double mu_r
+        cdef double dW_old
+        cdef double last_report = _now()
+        newton_tol = max(10 * 2.220446049250313e-16 / rtol, min(0.03, sqrt(rtol)))
+        failure = None
+        self.left_which = -1
+        try:
+            self._check_limits(t, &y[0])
+            self._deriv(t, &y[0], &f[0])
+            if first_step > 0:
+                h_abs = first_step
+            else:  # scipy.integrate._ivp.common.select_initial_step, error order 3
+                d0 = 0.0
+                d1 = 0.0
+                for i in range(n):
+                    sc = at[i] + fabs(y[i]) * rtol
+                    d0 += (y[i] / sc) ** 2
+                    d1 += (f[i] / sc) ** 2
+                d0 = sqrt(d0 / n)
+                d1 = sqrt(d1 / n)
+                h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
+                h0 = min(h0, fabs(t1 - t0))
+                for i in range(n):
+                    tmp[i] = y[i] + h0 * f[i]
+                self._deriv(t0 + h0, &tmp[0], &fn[0])
+                d2 = 0.0
+                for i in range(n):
+                    sc = at[i] + fabs(y[i]) * rtol
+                    d2 += ((fn[i] - f[i]) / sc) ** 2
+                d2 = sqrt(d2 / n) / h0
+                if d1 <= 1e-15 and d2 <= 1e-15:
+                    h1 = max(1e-6, h0 * 1e-3)
+                else:
+                    h1 = pow(0.01 / max(d1, d2), 1.0 / 4.0)
+                h_abs = min(100 * h0, h1, fabs(t1 - t0), max_step)
+            self._jacobian(t, &y[0], &J[0, 0])
+            current_jac = True
+            while je < m and te[je] <= t0:
+                out[je, :] = y
+                je += 1
+            while t < t1:
+                min_step = 10 * fabs(nextafter(t, INFINITY) - t)
+                h_abs_start = h_abs
+                if h_abs > max_step:
+                    h_abs = max_step
+                    h_abs_old, err_old = -1.0, -1.0
+                elif h_abs < min_step:
+                    h_abs = min_step
+                    h_abs_old, err_old = -1.0, -1.0
+                rejected = False
+                accepted = False
+                while not accepted:
+                    if h_abs < min_step:
+                        raise FloatingPointError(
+                            f"radau5: the step size became too small at t={t:.6g}"
+                            + (f" ({failure})" if failure else "") + "; the model has most likely diverged "
+                            "or left its valid range there")
+                    t_new = t + h_abs
+                    if t_new > t1:
+                        t_new = t1
+                    h = t_new - t
+                    h_abs = fabs(h)
+                    ch0, ch1, ch2 = h * RC0, h * RC1, h
+                    for i in range(n):  # the starting guess: last step's collocation polynomial, extrapolated
+                        for k in range(3):
+                            if have_sol:
+                                px = (t + (ch0, ch1, ch2)[k] - t_prev) / h_prev
+                                Z[k, i] = y_prev[i] + px * (Q[i, 0] + px * (Q[i, 1] + px * Q[i, 2])) - y[i]
+                            else:
+                                Z[k, i] = 0.0
+                    for i in range(n):
+                        sc_v[i] = at[i] + fabs(y[i]) * rtol
+                    converged = False
+                    mu_r = RMU_REAL / h
+                    mu_c = (RMU_CR - 1j * RMU_CI) / h
+                    while not converged:
+                        if not lu_ok:
+                            for i in range(n):
+                                for j in range(n):
+                                    LR[i, j] = -J[i, j]
+                                    LC[i, j] = -J[i, j]
+                                LR[i, i] += mu_r
+                                LC[i, i] += mu_c
+                            if _lu_real(n, LR, pr_) or _lu_complex(n, LC, pc_):
+                                raise FloatingPointError(f"radau5: the Newton matrix is singular at t={t:.6g}")
+                            nlu += 2
+                            lu_ok = True
+                        # simplified Newton on the transformed collocation system (scipy's solve_collocation_system)
+                        for k in range(3):
+                            for i in range(n):
+                                W[k, i] = RTI[k][0] * Z[0, i] + RTI[k][1] * Z[1, i] + RTI[k][2] * Z[2, i]
+                        dW_old = -1.0
+                        rate = -1.0
+                        converged = False
+                        for n_iter in range(1, NEWTON_MAXITER + 1):
+                            try:
+                                for k in range(3):
+                                    for i in range(n):
+                                        tmp[i] = y[i] + Z[k, i]
+                                    self._deriv(t + (ch0, ch1, ch2)[k], &tmp[0], &F[k, 0])
+                            except FloatingPointError as exc:  # a wild iterate: not converged, try a smaller step
+                                failure = str(exc)
+                                break
+                            for i in range(n):
+                                if not (isfinite(F[0, i]) and isfinite(F[1, i]) and isfinite(F[2, i])):
+                                    break
+                            else:
+                                i = -1
+                            if i >= 0:
+                                break
+                            for i in range(n):
+                                dW[0, i] = (F[0, i] * RTI[0][0] + F[1, i] * RTI[0][1] + F[2, i] * RTI[0][2]
+                                            - mu_r * W[0, i])
+                                fc[i] = (F[0, i] * (RTI[1][0] + 1j * RTI[2][0]) + F[1, i] * (RTI[1][1] + 1j * RTI[2][1])
+                                         + F[2, i] * (RTI[1][2] + 1j * RTI[2][2]) - mu_c * (W[1, i] + 1j * W[2, i]))
+                            _solve_real(n, LR, pr_, dW[0])
+                            _solve_complex(n, LC, pc_, fc)
+                            dnorm = 0.0
+                            for i in range(n):
+                                dW[1, i] = fc[i].real
+                                dW[2, i] = fc[i].imag
+                                dnorm += (dW[0, i] / sc_v[i]) ** 2 + (dW[1, i] / sc_v[i]) ** 2 \
+                                    + (dW[2, i] / sc_v[i]) ** 2
+                            dnorm = sqrt(dnorm / (3 * n))
+                            if dW_old >= 0:
+                                rate = dnorm / dW_old
+                            if rate >= 0 and (rate >= 1 or pow(rate, NEWTON_MAXITER - n_iter + 1) / (1 - rate) * dnorm
+                                              > newton_tol):
+                                break
+                            for i in range(n):
+                                W[0, i] += dW[0, i]
+                                W[1, i] += dW[1, i]
+                                W[2, i] += dW[2, i]
+                            for k in range(3):
+                                for i in range(n):
+                                    Z[k, i] = RT[k][0] * W[0, i] + RT[k][1] * W[1, i] + RT[k][2] * W[2, i]
+                            if dnorm == 0 or (rate >= 0 and rate / (1 - rate) * dnorm < newton_tol):
+                                converged = True
+                                break
+                            dW_old = dnorm
+                        if not converged:
+                            if current_jac:
+                                break
+                            self._jacobian(t, &y[0], &J[0, 0])
+                            current_jac = True
+                            lu_ok = False
+                    if not converged:
+                        h_abs *= 0.5
+                        lu_ok = False
+                        continue
+                    for i in range(n):
+                        y_new[i] = y[i] + Z[2, i]
+                        ze[i] = (Z[0, i] * RE0 + Z[1, i] * RE1 + Z[2, i] * RE2) / h
+                        er[i] = f[i] + ze[i]
+                    _solve_real(n, LR, pr_, er)
+                    err_norm = 0.0
+                    for i in range(n):
+                        sc_v[i] = at[i] + max(fabs(y[i]), fabs(y_new[i])) * rtol
+                        err_norm += (er[i] / sc_v[i]) ** 2
+                    err_norm = sqrt(err_norm / n)
+                    safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter)
+                    if rejected and err_norm > 1:
+                        for i in range(n):
+                            tmp[i] = y[i] + er[i]
+                        self._deriv(t, &tmp[0], &fn[0])
+                        for i in range(n):
+                            er[i] = fn[i] + ze[i]
+                        _solve_real(n, LR, pr_, er)
+                        err_norm = 0.0
+                        for i in range(n):
+                            err_norm += (er[i] / sc_v[i]) ** 2
+                        err_norm = sqrt(err_norm / n)
+                    if not isfinite(err_norm):
+                        raise FloatingPointError(f"radau5: the state became infinite or NaN after t={t:.6g}; the "
+                                                 "integration has diverged")
+                    if err_norm > 1:
+                        h_abs *= max(0.2, safety * _predict(h_abs, h_abs_old, err_norm, err_old))
+                        lu_ok = False
+                        rejected = True
+                        nrejected += 1
+                    else:
+                        accepted = True
+                recompute = n_iter > 2 and rate > 1e-3
+                factor = min(10.0, safety * _predict(h_abs, h_abs_old, err_norm, err_old))
+                if not recompute and factor < 1.2:
+                    factor = 1.0
+                else:
+                    lu_ok = False
+                self._deriv(t_new, &y_new[0], &fn[0])
+                steps += 1
+                if max_steps and steps >= max_steps and t_new < t1:
+                    raise TooManySteps(steps, t_new)
+                self._check_limits(t_new, &y_new[0])
+                if recompute:
+                    self._jacobian(t_new, &y_new[0], &J[0, 0])
+                    current_jac = True
+                else:
+                    current_jac = False
+                h_abs_old = h_abs_start
+                err_old = err_norm
+                h_abs = h_abs * factor
+                for i in range(n):  # the dense output of this step: y + Q [x, x^2, x^3]
+                    for k in range(3):
+                        Q[i, k] = Z[0, i] * RP[0][k] + Z[1, i] * RP[1][k] + Z[2, i] * RP[2][k]
+                while je < m and te[je] <= t_new:
+                    px = (te[je] - t) / h
+                    for i in range(n):
+                        out[je, i] = y[i] + px * (Q[i, 0] + px * (Q[i, 1] + px * Q[i, 2]))
+                    je += 1
+                y_prev[:] = y
+                t_prev, h_prev, have_sol = t, h, True
+                t = t_new
+                y[:] = y_new
+                f[:] = fn
+                if progress is not None and _now() - last_report >= progress_every:
+                    last_report = _now()
+                    progress(t)
+        except LeftCollar:
+            return np.asarray(te)[:je].copy(), result[:je], {"steps": steps, "rejected": nrejected,
+                                                             "njev": self.njev, "nlu": nlu}
+        except (FloatingPointError, TooManySteps):
+            self.partial = (np.asarray(te)[:je].copy(), result[:je].copy())
+            raise
+        return np.asarray(te).copy(), result, {"steps": steps, "rejected": nrejected, "njev": self.njev, "nlu": nlu}
+
     def reset_count(self):
-        """Set :attr:`nfev` to zero."""
+        """Set :attr:`nfev` and :attr:`njev` to zero."""
         self.nfev = 0
+        self.njev = 0
 
     def inputs(self, double t, s):
         """``(pr, u)``: prescribed values and the generalised forces the drive applies at ``(t, s)``."""

@@ -21,6 +21,8 @@ ctypedef void (*input_fn)(double, const double *, const double *, const double *
                           double *) noexcept nogil
 ctypedef int (*rhs_fn)(double, const double *, const double *, const double *, const double *,
                        double *) noexcept nogil
+ctypedef int (*jac_fn)(double, const double *, const double *, const double *, const double *, const double *,
+                       double *, double *) noexcept nogil
 
 cdef extern from *:
     """
@@ -29,6 +31,7 @@ cdef extern from *:
         int nq, npr, np, npoints, ndeflections, neffort, njoint, nlinks;
         const char *metadata;
         void *mass_matrix, *forcing, *rhs, *inverse_dynamics, *energy, *points, *reactions, *joint_forces;
+        void *id_jacobian, *jacobian, *points_jacobian;
     } appell_model_view;
     """
     ctypedef struct appell_model_view:
@@ -43,9 +46,12 @@ cdef extern from *:
         void *points
         void *reactions
         void *joint_forces
+        void *id_jacobian
+        void *jacobian
+        void *points_jacobian
 
 #: the table layout this module reads (APPELL_MODEL_ABI of the generated headers)
-ABI = 1
+ABI = 2
 
 cdef double _dummy = 0.0
 
@@ -132,6 +138,9 @@ cdef class Compiled:
     def FORMULATION(self): return self.metadata["formulation"]
     @property
     def SPEC_HASH(self): return self.metadata["spec_hash"]
+    @property
+    def HAS_JACOBIAN(self):
+        return self.m.jacobian != NULL and self.m.id_jacobian != NULL and self.m.points_jacobian != NULL
 
     def __repr__(self):
         return f"<appell._model.Compiled {self.name} from {self.path}>"
@@ -173,7 +182,7 @@ cdef class Compiled:
         if rc:
             raise FloatingPointError(f"mass matrix is not positive definite (pivot {rc}) at t={t}; if this "
                                      "happens during a simulation, the integration has most likely diverged: "
-                                     "use a stiff method (Radau, BDF, LSODA) or tighter tolerances")
+                                     "use a stiff method (radau5, Radau, LSODA) or tighter tolerances")
         return out
 
     def inverse_dynamics(self, double t, x, qdd, pr=None, p=None):
@@ -223,10 +232,65 @@ cdef class Compiled:
         (<state_fn>self.m.joint_forces)(t, px, self._pr_of(pr), self._p_of(p), _data(out))
         return out
 
+    cdef int _need_jacobian(self) except -1:
+        if not self.HAS_JACOBIAN:
+            raise AttributeError(f"{self.path} was built without the analytic Jacobian "
+                                 "(appell.build(spec, jacobian=True) builds it)")
+        return 0
+
+    def id_jacobian(self, double t, x, qdd, pr=None, p=None):
+        """``d tau / d [q, q_dot]`` (nq x 2 nq) of the free coordinates' inverse dynamics at fixed ``qdd``."""
+        self._need_jacobian()
+        cdef const double *px = _in(x, 2 * self.NQ, "x")
+        cdef const double *pa = _in(qdd, self.NQ, "qdd")
+        cdef cnp.ndarray out = _out(self.NQ, 2 * self.NQ)
+        (<input_fn>self.m.id_jacobian)(t, px, pa, self._pr_of(pr), self._p_of(p), _data(out))
+        return out
+
+    def points_jacobian(self, double t, x, pr=None, p=None):
+        """``d points / d q`` ((3 npoints + ndeflections) x nq) of :meth:`points`."""
+        self._need_jacobian()
+        cdef const double *px = _in(x, 2 * self.NQ, "x")
+        cdef cnp.ndarray out = _out(3 * self.NPOINTS + self.NDEFLECTIONS, self.NQ)
+        (<state_fn>self.m.points_jacobian)(t, px, self._pr_of(pr), self._p_of(p), _data(out))
+        return out
+
+    def jacobian(self, double t, x, pr=None, p=None, u=None, dudx=None, bint minv=False):
+        """``d xdot / d x`` (2 nq x 2 nq) of :meth:`rhs` at fixed inputs, or with the inputs changing with
+        the state as ``dudx`` (nq x 2 nq); with ``minv`` also ``M^-1`` (the derivative of qdd by u):
+        returns ``(jac, minv)``."""
+        self._need_jacobian()
+        cdef Py_ssize_t nq = self.NQ
+        cdef const double *px = _in(x, 2 * nq, "x")
+        cdef const double *pd = NULL
+        cdef cnp.ndarray d
+        if dudx is not None:
+            d = cnp.PyArray_FROMANY(dudx, cnp.NPY_DOUBLE, 2, 2, cnp.NPY_ARRAY_C_CONTIGUOUS)
+            if cnp.PyArray_DIM(d, 0) != nq or cnp.PyArray_DIM(d, 1) != 2 * nq:
+                raise ValueError(f"dudx: expected shape ({nq}, {2 * nq}), got {np_shape(d)}")
+            pd = _data(d)
+        cdef cnp.ndarray out = _out(2 * nq, 2 * nq)
+        cdef cnp.ndarray mi = _out(nq, nq) if minv else None
+        cdef int rc = (<jac_fn>self.m.jacobian)(t, px, self._pr_of(pr), self._p_of(p), self._u_of(u), pd,
+                                                _data(out), _data(mi) if minv else NULL)
+        if rc:
+            raise FloatingPointError(f"mass matrix is not positive definite (pivot {rc}) at t={t}")
+        return (out, mi) if minv else out
+
     def capsules(self):
-        """The C rhs and inverse dynamics as PyCapsules, for appell's closed-loop drive."""
-        return {
+        """The C rhs, inverse dynamics, mass matrix and (where built) Jacobians as PyCapsules, for
+        appell's closed-loop drive."""
+        caps = {
             "rhs": PyCapsule_New(self.m.rhs, b"appell.rhs", NULL),
             "inverse_dynamics": PyCapsule_New(self.m.inverse_dynamics, b"appell.inverse_dynamics", NULL),
+            "mass_matrix": PyCapsule_New(self.m.mass_matrix, b"appell.mass_matrix", NULL),
             "owner": self,
         }
+        if self.HAS_JACOBIAN:
+            caps["id_jacobian"] = PyCapsule_New(self.m.id_jacobian, b"appell.id_jacobian", NULL)
+            caps["jacobian"] = PyCapsule_New(self.m.jacobian, b"appell.jacobian", NULL)
+        return caps
+
+
+def np_shape(a):
+    return tuple(a.shape)

@@ -1,4 +1,4 @@
-"""Command line: ``appell build|simulate|info|modes|bench SPEC``."""
+"""Command line: ``appell build|simulate|info|modes|linearize|bench SPEC``."""
 
 from __future__ import annotations
 
@@ -106,22 +106,71 @@ def _output_directory(text: str) -> Path:
     return out
 
 
+def _operating_point(args, model):
+    """The spec's initial state with the ``--set COORD=VALUE`` changes (coordinates or rates)."""
+    x = model.x0.copy()
+    for item in args.set or []:
+        name, eq, value = item.partition("=")
+        if not eq or name not in model.x_names:
+            raise AppellError(f"--set {item}: {name!r} is not a free coordinate or rate; give COORD=VALUE with "
+                              f"COORD one of {model.x_names}")
+        try:
+            x[model.x_names.index(name)] = float(value)
+        except ValueError:
+            raise AppellError(f"--set {item}: {value!r} is not a number; give COORD=VALUE with a number") from None
+    return x
+
+
 def cmd_modes(args) -> int:
-    """Natural frequencies at the spec's initial configuration (or at --state)."""
+    """Natural frequencies at the spec's initial configuration (or with --set)."""
     import numpy as np
 
     _, model = _load(args)
-    x = model.x0.copy()
-    for item in args.set or []:
-        name, _, value = item.partition("=")
-        if name not in model.q_names:
-            raise AppellError(f"--set {item}: {name!r} is not a free coordinate; free coordinates are {model.q_names}")
-        x[model.q_names.index(name)] = float(value)
+    x = _operating_point(args, model)
+    model.build_jacobian(progress=_say)
     modes = model.modes(args.t, x)
     print(f"{model.name}: linearised at t = {args.t:g} s, rates zero, no inputs")
     print(modes.table(args.count))
     if not np.all(np.isfinite(modes.omega)):
         return 1
+    return 0
+
+
+def cmd_linearize(args) -> int:
+    """The state space (A, B, C, D) at the spec's initial state (or with --set), printed or written."""
+    import numpy as np
+
+    _, model = _load(args)
+    x = _operating_point(args, model)
+    if args.out and Path(args.out).suffix not in (".npz", ".json"):
+        raise AppellError(f"--out {args.out}: write a linearisation to a .npz or a .json file")
+    if args.out and Path(args.out).exists() and not args.force:
+        raise AppellError(f"--out {args.out}: exists already; give another file, or --force to overwrite it")
+    model.build_jacobian(progress=_say)
+    ss = model.linearize(args.t, x, outputs=args.output or [])
+    print(f"{model.name}: linearised at t = {args.t:g} s ({len(ss.x_names)} states, {len(ss.u_names)} inputs, "
+          f"{len(ss.y_names)} outputs), analytic Jacobian")
+    print(f"  x = {', '.join(ss.x_names)}")
+    print(f"  u = {', '.join(ss.u_names) or '(none)'}")
+    if ss.y_names:
+        print(f"  y = {', '.join(ss.y_names)}")
+    ev = ss.eigenvalues()
+    print("eigenvalues of A (1/s):")
+    for v in ev[ev.imag >= 0]:
+        if v.imag > 0:
+            zeta = -v.real / abs(v)
+            print(f"  {v.real: .6g} +/- {v.imag:.6g}i   f = {abs(v) / (2 * np.pi):.6g} Hz, damping ratio {zeta:.4g}")
+        else:
+            print(f"  {v.real: .6g}")
+    if args.full or (not args.out and len(ss.x_names) <= 12):
+        with np.printoptions(precision=6, linewidth=150, suppress=False):
+            for name in ("A", "B", "C", "D"):
+                m = getattr(ss, name)
+                if m.size:
+                    print(f"{name} =\n{m}")
+    if args.out:
+        ss.save(args.out)
+        print(f"wrote {args.out}")
     return 0
 
 
@@ -173,6 +222,15 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="COORD=VALUE", help="change a free coordinate first")
     p.add_argument("--count", type=int, default=12, help="modes to list (default 12)")
     p.set_defaults(fn=cmd_modes)
+    p = with_spec("linearize", "state space A, B (and C, D for --output) at the initial state, analytic")
+    p.add_argument("--t", type=float, default=0.0, help="time (s) for prescribed coordinates and inputs (default 0)")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE", help="change a free coordinate or rate first")
+    p.add_argument("--output", action="append", metavar="NAME",
+                   help="an output: a state, a point (arm.tip, arm.tip.z) or a deflection (arm.tip_v)")
+    p.add_argument("--out", help="write the matrices and names to a .npz or .json file")
+    p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
+    p.add_argument("--full", action="store_true", help="print the matrices even when they are large")
+    p.set_defaults(fn=cmd_linearize)
     p = sub.add_parser("bench", help="run the benchmark suite (from a source checkout)")
     p.add_argument("--quick", action="store_true")
     p.add_argument("--out", default="bench-out")

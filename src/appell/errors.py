@@ -48,3 +48,14 @@ class BuildError(AppellError):
     def __init__(self, message: str, log: str = ""):
         super().__init__(message)
         self.log = log
+
+
+class IntegrationError(AppellError, FloatingPointError):
+    """A run that could not go on (the state became NaN or infinite, the step size fell below its
+    floor, the mass matrix stopped being positive definite, too many steps). The message names the
+    time and what to do; ``result`` holds the run up to the last output time before (or None), ``t``
+    the time it stopped."""
+
+    def __init__(self, message: str, result=None, t: float | None = None):
+        super().__init__(message)
+        self.result, self.t = result, t

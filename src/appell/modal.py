@@ -30,28 +30,22 @@ class Modes:
         return "\n".join(rows)
 
 
-def stiffness(model, t, x, p=None, step=1e-7):
-    """``K = -df/dq`` at ``q`` of ``x`` with zero rates and no inputs (central differences)."""
+def stiffness(model, t, x, p=None):
+    """``K = -df/dq`` at ``q`` of ``x`` with zero rates and no inputs: the analytic derivative of the
+    inverse dynamics at zero accelerations (``f = u - tau(q, q_dot, 0)``)."""
     n = len(model.q_names)
     x0 = np.asarray(x, dtype=float).copy()
     x0[n:] = 0.0
-    u0 = np.zeros(n)
-    K = np.empty((n, n))
-    for j in range(n):
-        h = step * max(1.0, abs(x0[j]))
-        xp, xm = x0.copy(), x0.copy()
-        xp[j] += h
-        xm[j] -= h
-        K[:, j] = -(model.forcing(t, xp, p, u0) - model.forcing(t, xm, p, u0)) / (2 * h)
-    return K
+    c = model.build_jacobian()
+    return c.id_jacobian(t, x0, np.zeros(n), model.prescribed(t), model.params(p))[:, :n]
 
 
-def linearised_modes(model, t, x, p=None, step=1e-7) -> Modes:
+def linearised_modes(model, t, x, p=None) -> Modes:
     n = len(model.q_names)
     x0 = np.asarray(x, dtype=float).copy()
     x0[n:] = 0.0
     M = model.mass_matrix(t, x0, p)
-    K = stiffness(model, t, x0, p, step)
+    K = stiffness(model, t, x0, p)
     w2, vecs = scipy.linalg.eig(K, M)
     w2 = w2.real
     order = np.argsort(w2)

@@ -49,17 +49,19 @@ def _check_formulation(formulation: str) -> str:
     return formulation
 
 
-def module_name(spec, formulation: str = "gibbs-appell") -> str:
-    """Name of the compiled extension: spec name, formulation and topology hash."""
-    tag = FORMULATIONS[_check_formulation(formulation)]
+def module_name(spec, formulation: str = "gibbs-appell", jacobian: bool = False) -> str:
+    """Name of the compiled library: spec name, formulation (``j`` appended with the analytic
+    Jacobian) and topology hash."""
+    tag = FORMULATIONS[_check_formulation(formulation)] + ("j" if jacobian else "")
     return f"{spec.name}_{tag}_{Layout(spec).topology_hash()[:10]}"
 
 
-def model_id(spec, formulation: str = "gibbs-appell") -> str:
-    """What decides the generated code: topology, formulation, generator source, appell version."""
+def model_id(spec, formulation: str = "gibbs-appell", jacobian: bool = False) -> str:
+    """What decides the generated code: topology, formulation, derivatives or not, generator source,
+    appell version."""
     topo = json.dumps(Layout(spec).topology(), sort_keys=True, separators=(",", ":"))
-    text = "\0".join([topo, formulation, codegen_fingerprint(), __version__])
-    return hashlib.sha256(text.encode()).hexdigest()
+    parts = [topo, formulation, codegen_fingerprint(), __version__] + (["jacobian"] if jacobian else [])
+    return hashlib.sha256("\0".join(parts).encode()).hexdigest()
 
 
 def _as_spec(spec):
@@ -97,41 +99,55 @@ def _load_indexed(name: str, mid: str, progress=None, jobs=None):
     return module if getattr(module, "MODEL_ID", None) == mid else None
 
 
-def generate_sources(spec, formulation: str = "gibbs-appell", progress=None, count_parts=False):
-    """Derive and emit a spec: ``(files, info)`` with the C, header and Cython sources.
+def generate_sources(spec, formulation: str = "gibbs-appell", progress=None, count_parts=False, jacobian=False):
+    """Derive and emit a spec: ``(files, info)`` with the C sources and header.
 
     ``count_parts`` adds the op counts of the mass matrix and the forcing alone to
-    ``info["ops"]`` (they are emitted together, in ``rhs_terms``).
+    ``info["ops"]`` (they are emitted together, in ``rhs_terms``); ``jacobian`` adds
+    the analytic derivatives (``id_jacobian``, ``jacobian``).
     """
     from appell.codegen.generate import generate  # sympy is imported here, and only here
 
-    return generate(spec, formulation, module_name(spec, formulation), model_id(spec, formulation), progress,
-                    count_parts)
+    return generate(spec, formulation, module_name(spec, formulation, jacobian),
+                    model_id(spec, formulation, jacobian), progress, count_parts, jacobian)
 
 
-def build(spec, formulation: str = "gibbs-appell", *, progress=None, jobs=None) -> "Model":
+def build(spec, formulation: str = "gibbs-appell", *, jacobian: bool = False, progress=None, jobs=None) -> "Model":
     """The compiled model of ``spec`` (an ``appell.Spec``, a TOML path or a dict).
 
     Compiles once per topology and generator; later calls load the cached
-    library without importing sympy. ``progress`` is an optional callable
-    receiving one-line status messages (each stage with its time, the compile
-    unit by unit); ``jobs`` compiler processes run at once (default: the cores
-    available).
+    library without importing sympy. ``jacobian=True`` compiles the analytic
+    derivatives in too (they roughly double the C of a flexible model, so they
+    are built when first needed: :meth:`Model.jacobian`, :meth:`Model.linearize`,
+    ``method="radau5"`` and scipy's implicit methods build them then; a model
+    that has them is used for a build without them too). ``progress`` is an
+    optional callable receiving one-line status messages (each stage with its
+    time, the compile unit by unit); ``jobs`` compiler processes run at once
+    (default: the cores available).
     """
     spec = _as_spec(spec)
     _check_formulation(formulation)
-    name, mid = module_name(spec, formulation), model_id(spec, formulation)
-    module = load_preset(name)
-    if module is not None and getattr(module, "MODEL_ID", None) != mid:
-        module = None
+    module = None
+    for with_jacobian in (True, False) if not jacobian else (True,):
+        module = _find_built(spec, formulation, with_jacobian, progress, jobs)
+        if module is not None:
+            break
     if module is None:
-        module = _load_indexed(name, mid, progress, jobs)
-    if module is None:
-        module = _derive_and_compile(spec, formulation, name, mid, progress, jobs)
+        name, mid = module_name(spec, formulation, jacobian), model_id(spec, formulation, jacobian)
+        module = _derive_and_compile(spec, formulation, name, mid, progress, jobs, jacobian)
     return Model(module, spec, formulation)
 
 
-def _derive_and_compile(spec, formulation, name, mid, progress, jobs):
+def _find_built(spec, formulation, jacobian, progress, jobs):
+    """The preset or cached library of this model, or None."""
+    name, mid = module_name(spec, formulation, jacobian), model_id(spec, formulation, jacobian)
+    module = load_preset(name)
+    if module is not None and getattr(module, "MODEL_ID", None) != mid:
+        module = None
+    return module if module is not None else _load_indexed(name, mid, progress, jobs)
+
+
+def _derive_and_compile(spec, formulation, name, mid, progress, jobs, jacobian=False):
     """Derive, emit and compile under a lock keyed by the model id, so processes that build the
     same new model at once derive it once: the others wait, then load what the first built."""
     say = progress or (lambda message: None)
@@ -141,7 +157,7 @@ def _derive_and_compile(spec, formulation, name, mid, progress, jobs):
         module = _load_indexed(name, mid)
         if module is not None:
             return module
-        files, _ = generate_sources(spec, formulation, progress)
+        files, _ = generate_sources(spec, formulation, progress, jacobian=jacobian)
         module = compile_module(name, files, progress=progress, jobs=jobs)
         tmp = index.with_suffix(f".{os.getpid()}.tmp")
         tmp.write_text(json.dumps({"module": name, "directory": str(Path(module.path).parent)}))
@@ -408,11 +424,11 @@ class Model:
         out.update(zip(self.deflection_names, flat[3 * len(self.point_names):].tolist()))
         return out
 
-    def modes(self, t, x, p=None, step=1e-7):
+    def modes(self, t, x, p=None):
         """Natural frequencies and mode shapes of the model linearised at ``x``.
 
-        The stiffness is ``K = -df/dq`` (central differences of :meth:`forcing`, with the
-        rates set to zero and no inputs, so it includes gravity and geometric stiffening
+        The stiffness is ``K = -df/dq`` (the analytic derivative of the inverse dynamics at
+        zero rates and accelerations, no inputs: it includes gravity and geometric stiffening
         at that configuration), the mass ``M(q)``; the undamped eigenproblem
         ``K v = omega^2 M v`` is solved and sorted by frequency. Returns
         :class:`~appell.modal.Modes` (``omega`` in rad/s, ``frequency`` in Hz, ``vectors``
@@ -420,7 +436,38 @@ class Model:
         """
         from .modal import linearised_modes
 
-        return linearised_modes(self, t, x, p, step)
+        return linearised_modes(self, t, x, p)
+
+    # -- derivatives -----------------------------------------------------------
+    @property
+    def has_jacobian(self) -> bool:
+        """Whether the library holds the analytic derivatives (else the first use builds them)."""
+        return bool(self._c.HAS_JACOBIAN)
+
+    def build_jacobian(self, progress=None, jobs=None):
+        """The compiled library with the analytic derivatives, built (once, cached) if this model's has
+        none; the model then uses it for everything. Returns the library (``appell._model.Compiled``)."""
+        if not self._c.HAS_JACOBIAN:
+            full = build(self.spec, self.formulation, jacobian=True, progress=progress, jobs=jobs)
+            self._c, self.ops, self.module_file = full._c, full.ops, full.module_file
+            self._open_loop = None
+        return self._c
+
+    def jacobian(self, t, x, p=None, u=None) -> np.ndarray:
+        """``d(rhs)/dx`` (nx x nx over ``x_names``) at ``(t, x)`` with the inputs ``u`` held (``None``:
+        the spec's inputs at ``t``), analytic: the emitted derivatives of the inverse dynamics
+        through the recursion, ``d qdd/dx = -M^-1 d tau/dx`` at the current ``qdd``."""
+        c = self.build_jacobian()
+        return c.jacobian(t, self._vec(x), self.prescribed(t), self.params(p), self.inputs(t, u))
+
+    def linearize(self, t, x, u=None, p=None, outputs=None):
+        """The state space ``(A, B, C, D)`` at ``(t, x, u)``: :class:`appell.linear.StateSpace` with
+        ``A = d rhs/dx``, ``B = d rhs/du`` over the free joints' inputs (``u_names``), and ``C``,
+        ``D`` for ``outputs`` (names of states, points -- ``"arm.tip"`` or ``"arm.tip.z"`` -- or tip
+        deflections such as ``"arm.tip_v"``)."""
+        from .linear import linearize
+
+        return linearize(self, t, x, u, p, outputs)
 
     def input_profile(self, name):
         return self._inputs[self.q_names.index(name)]

@@ -1,9 +1,12 @@
-"""Time integration of a built model: integrators in C (``"rk4"``, ``"dopri5"``) or scipy's ``solve_ivp``.
+"""Time integration of a built model: integrators in C (``"rk4"``, ``"dopri5"``, ``"radau5"``) or
+scipy's ``solve_ivp``.
 
-The C integrators (:meth:`appell._drive.Drive.rk4`, :meth:`~appell._drive.Drive.dopri5`) step the
-C drive (prescribed motions, inputs, controllers and the model's rhs) with no Python between
-steps; ``"dopri5"`` is scipy's ``RK45`` algorithm (tableau, error norm, step control, first
-step, dense output), so it gives the same trajectory to round-off, faster.
+The C integrators (:meth:`appell._drive.Drive.rk4`, :meth:`~appell._drive.Drive.dopri5`,
+:meth:`~appell._drive.Drive.radau5`) step the C drive (prescribed motions, inputs, controllers
+and the model's rhs) with no Python between steps; ``"dopri5"`` is scipy's ``RK45`` algorithm
+and ``"radau5"`` scipy's ``Radau`` (with the model's analytic Jacobian), so each gives the
+trajectory of its scipy twin, faster. scipy's implicit methods (``Radau``, ``BDF``, ``LSODA``)
+get the same analytic Jacobian as ``jac``.
 """
 
 from __future__ import annotations
@@ -14,11 +17,14 @@ import warnings
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .errors import AppellError
+from .errors import AppellError, IntegrationError
 from .limits import MotionLimitError, check_prescribed, free_limits
 from .results import Result
 
 SCIPY_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+C_METHODS = ("rk4", "dopri5", "radau5")
+#: scipy methods that use a Jacobian (given the model's analytic one unless ``jac`` is passed)
+IMPLICIT = ("Radau", "BDF", "LSODA")
 
 
 def _rhs_function(model, p, inputs, controllers):
@@ -63,6 +69,8 @@ def rk4(f, t_span, x0, dt, t_eval=None):
     return np.asarray(t_eval, float), CubicHermiteSpline(ts, xs, ds, axis=0)(t_eval)
 
 
+#: seconds between two progress messages of a C integrator
+PROGRESS_SECONDS = 0.25
 #: steps a run may take before it is taken for a runaway (``max_steps`` of :func:`simulate`)
 MAX_STEPS = 1_000_000
 
@@ -77,14 +85,21 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
     Python, without controllers). ``controllers`` replaces the spec's ``[[controller]]``
     tables (a list of :class:`appell.Controller`, ``[]`` for open loop); prescribed
     motions, input profiles and controllers are evaluated in C (:mod:`appell._drive`).
-    ``method`` is ``"rk4"`` (fixed step ``dt``, s; also spelled ``"RK4"``) or ``"dopri5"``
-    (adaptive, ``rtol``/``atol`` as in ``solve_ivp``, options ``max_step`` and ``first_step``),
-    both in C, or any ``solve_ivp`` method. Output at ``t_eval``, or ``samples`` evenly spaced
-    times (default 501, or every RK4 step when ``dt`` is given and neither is). Other
-    ``options`` go to ``solve_ivp``. ``result.stats`` has ``nfev`` and ``seconds`` (and
-    ``steps``, ``rejected`` for the C integrators, ``njev`` for scipy's). A run that needs more
-    than ``max_steps`` steps (for scipy's methods: 13 rhs evaluations a step) stops with an
-    :class:`~appell.AppellError` instead of running on (``None``: no limit).
+    ``method`` is ``"rk4"`` (fixed step ``dt``, s; also spelled ``"RK4"``), ``"dopri5"``
+    (explicit, adaptive, ``rtol``/``atol`` as in ``solve_ivp``, options ``max_step`` and
+    ``first_step``) or ``"radau5"`` (implicit, for stiff models, with the analytic Jacobian; the
+    same options), all in C, or any ``solve_ivp`` method; ``Radau``, ``BDF`` and ``LSODA`` get the
+    analytic Jacobian unless ``jac`` is given (``jac=None``: scipy's finite differences). A model
+    built without derivatives builds them on first need (once; cached). Output at ``t_eval``, or
+    ``samples`` evenly spaced times (default 501, or every RK4 step when ``dt`` is given and
+    neither is). Other ``options`` go to ``solve_ivp``. ``progress`` receives one-line messages:
+    the simulated time at most four times a second during a C integration, and a summary.
+    ``result.stats`` has ``nfev``, ``njev`` and ``seconds`` (and ``steps``, ``rejected`` for the C
+    integrators, ``nlu`` for the implicit ones). A run that needs more than ``max_steps`` steps
+    (for scipy's methods: 13 rhs evaluations a step) stops with an :class:`~appell.AppellError`
+    instead of running on (``None``: no limit); a run that cannot go on (NaN, step size below its
+    floor, mass matrix no longer positive definite) raises :class:`~appell.IntegrationError`
+    naming the time, with the result up to then in its ``.result`` (C integrators).
     """
     try:
         t_span = tuple(float(t) for t in t_span)
@@ -134,6 +149,9 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
         if t_eval.ndim != 1 or not len(t_eval) or np.any(np.diff(t_eval) < 0) \
                 or t_eval[0] < t_span[0] or t_eval[-1] > t_span[1]:
             raise AppellError(f"t_eval: expected ascending times within t_span {t_span}")
+    wants_jacobian = method == "radau5" or (method in IMPLICIT and "jac" not in options)
+    if wants_jacobian and not (callable(inputs) and not isinstance(inputs, dict)):
+        model.build_jacobian(progress=progress)  # before the drive, which takes the library's functions
     f, drive = _rhs_function(model, p, inputs, controllers)
     nz = drive.nz if drive is not None else 0
     x0 = np.concatenate([x0, np.zeros(nz)])
@@ -146,15 +164,25 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
         if drive is not None:
             drive.set_limits(watch, lower, upper, strict)
             drive.reset_count()
-            drive.max_nfev = 0 if max_steps is None or rk4_method or method == "dopri5" else 13 * int(max_steps)
+            drive.max_nfev = 0 if max_steps is None or rk4_method or method in C_METHODS else 13 * int(max_steps)
+            drive.partial = None
+        report = _reporter(progress, t_span[1]) if progress and drive is not None \
+            and method in C_METHODS + ("RK4",) else None
         t, x, stats = _integrate(model, f, drive, method, rk4_method, rk4_steps, t_span, x0, t_eval, dt, rtol,
-                                 atol, dict(options, max_steps=max_steps), events, watch, limits, pvec, nz, inputs)
+                                 atol, dict(options, max_steps=max_steps), events, watch, limits, pvec, nz, inputs,
+                                 report)
     except TooManySteps as exc:
         count, at = exc.args
-        what = "steps" if method == "dopri5" else "rhs evaluations"
-        raise AppellError(f"the run gave up at t = {at:.6g} s after {count} {what} (max_steps = {max_steps}): "
-                          "the model is stiff for this method, or the run diverges; use method='Radau' or "
-                          "'LSODA', check the parameters, or raise max_steps") from None
+        what = "steps" if method in C_METHODS else "rhs evaluations"
+        stiff = "" if method in ("radau5", "Radau", "BDF", "LSODA") else \
+            "the model is stiff for this method (use method='radau5' or 'LSODA'), or "
+        raise IntegrationError(f"the run gave up at t = {at:.6g} s after {count} {what} (max_steps = {max_steps}): "
+                               f"{stiff}the run diverges; check the parameters, or raise max_steps",
+                               _partial(model, drive, pvec, nz), at) from None
+    except FloatingPointError as exc:
+        if drive is None or drive.partial is None:
+            raise
+        raise IntegrationError(str(exc), _partial(model, drive, pvec, nz), _end_of(drive)) from None
     finally:
         if drive is not None:  # the drive may be the model's cached one: leave it unwatched and unlimited
             drive.max_nfev = 0
@@ -172,8 +200,30 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
     return result
 
 
+def _reporter(progress, end):
+    """The C integrators' progress callback: the simulated time as a message."""
+    def report(t):
+        progress(f"t = {t:.6g} of {end:g} s")
+
+    return report
+
+
+def _partial(model, drive, pvec, nz):
+    """The Result of what a C integrator computed before it failed, or None."""
+    if drive is None or drive.partial is None or not len(drive.partial[0]):
+        return None
+    t, s = drive.partial
+    return Result(model, t, s[:, : s.shape[1] - nz], pvec, {"nfev": int(drive.nfev)}, drive=drive,
+                  z=s[:, s.shape[1] - nz:])
+
+
+def _end_of(drive):
+    t = drive.partial[0] if drive is not None and drive.partial is not None else ()
+    return float(t[-1]) if len(t) else None
+
+
 def _integrate(model, f, drive, method, rk4_method, rk4_steps, t_span, x0, t_eval, dt, rtol, atol, options, events,
-               watch, limits, pvec, nz, inputs):
+               watch, limits, pvec, nz, inputs, report=None):
     """``(t, s, stats)`` of one run by ``method``; raises MotionLimitError when a watched slide leaves."""
     if not model.q_names:  # everything prescribed: the motion is known, nothing to integrate
         if t_eval is None:  # rk4 with dt and no output times: its step grid
@@ -181,18 +231,19 @@ def _integrate(model, f, drive, method, rk4_method, rk4_steps, t_span, x0, t_eva
             t_eval[-1] = t_span[1]
         return np.asarray(t_eval, float), np.zeros((len(t_eval), nz)), {"nfev": 0}
     if rk4_method and drive is not None:
-        t, x = drive.rk4(*t_span, x0, dt, t_eval)
-        stats = {"nfev": int(drive.nfev), "steps": rk4_steps}
+        t, x = drive.rk4(*t_span, x0, dt, t_eval, report, PROGRESS_SECONDS)
+        stats = {"nfev": int(drive.nfev), "njev": 0, "steps": rk4_steps, "rejected": 0}
     elif rk4_method:  # a Python u(t, x): the same steps in Python
         t, x = rk4(f, t_span, x0, dt, t_eval)
-        stats = {"nfev": 4 * rk4_steps + 1, "steps": rk4_steps}
-    elif method == "dopri5":
+        stats = {"nfev": 4 * rk4_steps + 1, "njev": 0, "steps": rk4_steps, "rejected": 0}
+    elif method in ("dopri5", "radau5"):
         if drive is None:
-            raise AppellError("method 'dopri5' runs in C on the spec's profiles and controllers; with a Python "
-                              "u(t, x) use method='RK45' (the same algorithm in scipy)")
+            twin = "RK45" if method == "dopri5" else "Radau"
+            raise AppellError(f"method {method!r} runs in C on the spec's profiles and controllers; with a Python "
+                              f"u(t, x) use method={twin!r} (the same algorithm in scipy)")
         unknown = sorted(set(options) - {"max_step", "first_step", "max_steps"})
         if unknown:
-            raise AppellError(f"method 'dopri5' takes the options max_step and first_step, not {unknown}")
+            raise AppellError(f"method {method!r} takes the options max_step and first_step, not {unknown}")
         max_step = options.get("max_step", np.inf)
         first_step = options.get("first_step")
         if not max_step > 0:
@@ -203,11 +254,15 @@ def _integrate(model, f, drive, method, rk4_method, rk4_steps, t_span, x0, t_eva
             warnings.warn(f"rtol {rtol!r} is below 100 * machine epsilon; {100 * np.finfo(float).eps:g} is used",
                           stacklevel=3)
             rtol = np.maximum(rtol, 100 * np.finfo(float).eps)
-        t, x, counts = drive.dopri5(*t_span, x0, float(rtol), atol, t_eval, max_step=max_step,
-                                    first_step=first_step or 0.0, max_steps=options["max_steps"] or 0)
-        stats = {"nfev": int(drive.nfev), **counts, "njev": 0}
+        integrator = drive.dopri5 if method == "dopri5" else drive.radau5
+        t, x, counts = integrator(*t_span, x0, float(rtol), atol, t_eval, max_step=max_step,
+                                  first_step=first_step or 0.0, max_steps=options["max_steps"] or 0, progress=report,
+                                  progress_every=PROGRESS_SECONDS)
+        stats = {"nfev": int(drive.nfev), "njev": int(drive.njev), **counts}
     elif method in SCIPY_METHODS or isinstance(method, type):
         options = {k: v for k, v in options.items() if k != "max_steps"}
+        if method in IMPLICIT and "jac" not in options and drive is not None:
+            options["jac"] = drive.jacobian
         if events:
             options = dict(options, events=events + list(np.atleast_1d(options.get("events", []))))
         try:
@@ -221,7 +276,7 @@ def _integrate(model, f, drive, method, rk4_method, rk4_steps, t_span, x0, t_eva
         if not sol.success:
             raise AppellError(f"integration failed at t={sol.t[-1]:.6g}: {sol.message}")
         t, x = sol.t, sol.y.T
-        stats = {"nfev": int(sol.nfev), "njev": int(sol.njev), "message": sol.message}
+        stats = {"nfev": int(sol.nfev), "njev": int(sol.njev), "nlu": int(sol.nlu), "message": sol.message}
         hit = next((k for k, te in enumerate(sol.t_events[: len(events)]) if len(te)), None) \
             if sol.status == 1 and events else None
         if hit is not None:  # a limit event ended the run
@@ -233,7 +288,7 @@ def _integrate(model, f, drive, method, rk4_method, rk4_steps, t_span, x0, t_eva
                                    "there (the error's .result holds it up to then)", result, t_hit,
                                    limits[hit // 2].name)
     else:
-        raise AppellError(f"method {method!r} is not known; use 'rk4' or 'dopri5' (in C) or one of "
+        raise AppellError(f"method {method!r} is not known; use 'rk4', 'dopri5' or 'radau5' (in C) or one of "
                           f"{', '.join(SCIPY_METHODS)} (scipy)")
     return t, x, stats
 
