@@ -244,3 +244,22 @@ def test_a_run_that_cannot_go_on_carries_its_result_so_far(presets, method):
     r = info.value.result
     assert r is not None and 0.03 <= r.t[-1] <= 0.05 and np.all(np.isfinite(r.x))
     assert info.value.t == r.t[-1]
+
+
+@pytest.mark.parametrize("method", ["dopri5", "radau5"])
+def test_adaptive_methods_meet_the_period_of_a_large_swing_pendulum(method):
+    """A point mass on a massless rod released 2 rad from hanging: after one period
+    T = 4 K(sin^2(theta0 / 2)) / omega0 it is back where it started, at rest."""
+    from scipy.special import ellipk
+
+    g, length, theta0 = 9.81, 0.7, 2.0
+    spec = {"name": "pendulum", "gravity": [0.0, 0.0, -g],
+            "link": [{"name": "rod", "joint": "R", "offset": {"rpy": [math.pi / 2, 0.0, 0.0]},
+                      "revolute": {"initial": -math.pi / 2 + theta0},
+                      "body": {"mass": 1.3, "com": [length, 0.0, 0.0], "inertia": [0.0] * 6}}]}
+    model = appell.build(spec)
+    period = 4 * ellipk(math.sin(theta0 / 2) ** 2) / math.sqrt(g / length)
+    r = appell.simulate(model, (0.0, period), method=method, rtol=1e-11, atol=1e-12, samples=2)
+    assert abs(r.x[-1, 0] - r.x[0, 0]) < 1e-7 and abs(r.x[-1, 1]) < 1e-6, r.x[-1]
+    half = appell.simulate(model, (0.0, period / 2), method=method, rtol=1e-11, atol=1e-12, samples=2)
+    assert abs(half.x[-1, 0] - (-math.pi / 2 - theta0)) < 1e-7  # the other extreme

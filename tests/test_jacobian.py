@@ -202,6 +202,8 @@ def test_linearize_clamped_free_beam_frequencies(build_model):
                         for b in BETA_L])
         assert got.shape == want.shape
         assert np.abs(got / want - 1.0).max() < 1e-6, (got, want)
+        modes = model.modes(0.0, model.x0, p)  # the undamped eigenproblem gives the same
+        assert np.abs(np.sort(modes.omega) / got - 1.0).max() < 1e-9
 
 
 def test_modes_equal_a_finite_difference_stiffness(build_model):

@@ -26,7 +26,7 @@ offset), 5 table (n, t[n+1], then the cubic coefficients c0[n] .. c3[n] of
 """
 from libc.math cimport sin, cos, sqrt, fabs, ceil, pow, nextafter, isfinite, INFINITY
 from posix.time cimport clock_gettime, timespec, CLOCK_MONOTONIC
-from cpython.pycapsule cimport PyCapsule_GetPointer
+from cpython.pycapsule cimport PyCapsule_GetName, PyCapsule_GetPointer
 cimport numpy as cnp
 import numpy as np
 
@@ -191,98 +191,56 @@ cdef double _predict(double h_abs, double h_abs_old, double err, double err_old)
     return min(1.0, mult) * pow(err, -0.25)
 
 
+# LAPACK's LU (dgetrf/zgetrf) and solves (dgetrs/zgetrs), taken from scipy.linalg.cython_lapack's C-API
+# capsules at import: no build-time dependency on scipy. The matrices are C row-major, so LAPACK sees their
+# transposes; the solves use trans = 'T' (for the complex one too: a transpose, not a conjugate).
+ctypedef void (*dgetrf_t)(int *, int *, double *, int *, int *, int *) noexcept nogil
+ctypedef void (*dgetrs_t)(char *, int *, int *, double *, int *, int *, double *, int *, int *) noexcept nogil
+ctypedef void (*zgetrf_t)(int *, int *, double complex *, int *, int *, int *) noexcept nogil
+ctypedef void (*zgetrs_t)(char *, int *, int *, double complex *, int *, int *, double complex *, int *,
+                          int *) noexcept nogil
+cdef dgetrf_t _dgetrf = NULL
+cdef dgetrs_t _dgetrs = NULL
+cdef zgetrf_t _zgetrf = NULL
+cdef zgetrs_t _zgetrs = NULL
+
+
+cdef void *_lapack(str name) except NULL:
+    from scipy.linalg import cython_lapack
+
+    cap = cython_lapack.__pyx_capi__[name]
+    return PyCapsule_GetPointer(cap, PyCapsule_GetName(cap))
+
+
+_dgetrf = <dgetrf_t>_lapack("dgetrf")
+_dgetrs = <dgetrs_t>_lapack("dgetrs")
+_zgetrf = <zgetrf_t>_lapack("zgetrf")
+_zgetrs = <zgetrs_t>_lapack("zgetrs")
+
+
 cdef int _lu_real(Py_ssize_t n, double[:, ::1] A, int[::1] piv) noexcept nogil:
-    """LU with partial pivoting in place; returns 1 if singular."""
-    cdef Py_ssize_t i, j, k, p
-    cdef double big, v
-    for k in range(n):
-        p = k
-        big = fabs(A[k, k])
-        for i in range(k + 1, n):
-            if fabs(A[i, k]) > big:
-                big = fabs(A[i, k])
-                p = i
-        if big == 0.0:
-            return 1
-        piv[k] = <int>p
-        if p != k:
-            for j in range(n):
-                v = A[k, j]
-                A[k, j] = A[p, j]
-                A[p, j] = v
-        for i in range(k + 1, n):
-            A[i, k] /= A[k, k]
-            v = A[i, k]
-            if v != 0.0:
-                for j in range(k + 1, n):
-                    A[i, j] -= v * A[k, j]
-    return 0
+    """LU with partial pivoting in place; returns nonzero if singular."""
+    cdef int m = <int>n, info = 0
+    _dgetrf(&m, &m, &A[0, 0], &m, &piv[0], &info)
+    return info
 
 
 cdef void _solve_real(Py_ssize_t n, double[:, ::1] A, int[::1] piv, double[::1] b) noexcept nogil:
-    cdef Py_ssize_t i, k
-    cdef double v
-    for k in range(n):
-        if piv[k] != k:
-            v = b[k]
-            b[k] = b[piv[k]]
-            b[piv[k]] = v
-    for i in range(n):
-        for k in range(i):
-            b[i] -= A[i, k] * b[k]
-    for i in range(n - 1, -1, -1):
-        for k in range(i + 1, n):
-            b[i] -= A[i, k] * b[k]
-        b[i] /= A[i, i]
-
-
-cdef double _cabs1(double complex z) noexcept nogil:
-    return fabs(z.real) + fabs(z.imag)
+    cdef int m = <int>n, one = 1, info = 0
+    cdef char trans = b'T'
+    _dgetrs(&trans, &m, &one, &A[0, 0], &m, &piv[0], &b[0], &m, &info)
 
 
 cdef int _lu_complex(Py_ssize_t n, double complex[:, ::1] A, int[::1] piv) noexcept nogil:
-    cdef Py_ssize_t i, j, k, p
-    cdef double big
-    cdef double complex v
-    for k in range(n):
-        p = k
-        big = _cabs1(A[k, k])
-        for i in range(k + 1, n):
-            if _cabs1(A[i, k]) > big:
-                big = _cabs1(A[i, k])
-                p = i
-        if big == 0.0:
-            return 1
-        piv[k] = <int>p
-        if p != k:
-            for j in range(n):
-                v = A[k, j]
-                A[k, j] = A[p, j]
-                A[p, j] = v
-        for i in range(k + 1, n):
-            A[i, k] = A[i, k] / A[k, k]
-            v = A[i, k]
-            if v != 0:
-                for j in range(k + 1, n):
-                    A[i, j] = A[i, j] - v * A[k, j]
-    return 0
+    cdef int m = <int>n, info = 0
+    _zgetrf(&m, &m, &A[0, 0], &m, &piv[0], &info)
+    return info
 
 
 cdef void _solve_complex(Py_ssize_t n, double complex[:, ::1] A, int[::1] piv, double complex[::1] b) noexcept nogil:
-    cdef Py_ssize_t i, k
-    cdef double complex v
-    for k in range(n):
-        if piv[k] != k:
-            v = b[k]
-            b[k] = b[piv[k]]
-            b[piv[k]] = v
-    for i in range(n):
-        for k in range(i):
-            b[i] = b[i] - A[i, k] * b[k]
-    for i in range(n - 1, -1, -1):
-        for k in range(i + 1, n):
-            b[i] = b[i] - A[i, k] * b[k]
-        b[i] = b[i] / A[i, i]
+    cdef int m = <int>n, one = 1, info = 0
+    cdef char trans = b'T'
+    _zgetrs(&trans, &m, &one, &A[0, 0], &m, &piv[0], &b[0], &m, &info)
 
 
 cdef class Drive:
@@ -848,7 +806,8 @@ cdef class Drive:
         cdef Py_ssize_t n = 2 * self.nq + self.nz, i, j, k, m, je = 0
         cdef double t = t0, t_new, h, h_abs, h_abs_start, h_abs_old = -1.0, err_old = -1.0, err_norm = 0.0
         cdef double min_step, newton_tol, safety, factor, rate, xx, sc, d0, d1, d2, h0, h1, px
-        cdef double ch0, ch1, ch2, t_prev = t0, h_prev = 1.0, dnorm
+        cdef double t_prev = t0, h_prev = 1.0, dnorm
+        cdef double ch[3]
         cdef bint converged, accepted, rejected, current_jac, lu_ok = False, have_sol = False, recompute
         cdef int n_iter = 0
         cdef long steps = 0, nrejected = 0, nlu = 0
@@ -933,11 +892,11 @@ cdef class Drive:
                         t_new = t1
                     h = t_new - t
                     h_abs = fabs(h)
-                    ch0, ch1, ch2 = h * RC0, h * RC1, h
+                    ch[0], ch[1], ch[2] = h * RC0, h * RC1, h
                     for i in range(n):  # the starting guess: last step's collocation polynomial, extrapolated
                         for k in range(3):
                             if have_sol:
-                                px = (t + (ch0, ch1, ch2)[k] - t_prev) / h_prev
+                                px = (t + ch[k] - t_prev) / h_prev
                                 Z[k, i] = y_prev[i] + px * (Q[i, 0] + px * (Q[i, 1] + px * Q[i, 2])) - y[i]
                             else:
                                 Z[k, i] = 0.0
@@ -970,7 +929,7 @@ cdef class Drive:
                                 for k in range(3):
                                     for i in range(n):
                                         tmp[i] = y[i] + Z[k, i]
-                                    self._deriv(t + (ch0, ch1, ch2)[k], &tmp[0], &F[k, 0])
+                                    self._deriv(t + ch[k], &tmp[0], &F[k, 0])
                             except FloatingPointError as exc:  # a wild iterate: not converged, try a smaller step
                                 failure = str(exc)
                                 break
