@@ -94,3 +94,21 @@ def test_bad_run_arguments_are_one_line_errors(tmp_path):
                            (("--samples", "1"), "samples"), (("--jobs", "0"), "at least 1 job")):
         r = run("simulate", spec, "--out", tmp_path / "o", *args)
         assert r.returncode == 2 and "Traceback" not in r.stderr and fragment in r.stderr, (args, r.stderr)
+
+
+def test_linearize_prints_the_eigenvalues_and_writes_the_state_space(tmp_path):
+    spec = ROOT / "examples" / "rotating_extending_link.toml"
+    out = tmp_path / "ss.npz"
+    r = run("linearize", spec, "--output", "boom.tip_v", "--set", "boom.q_dot=0.5", "--out", out)
+    assert r.returncode == 0, r.stderr
+    assert "analytic Jacobian" in r.stdout and "eigenvalues of A" in r.stdout and "Hz" in r.stdout
+    data = np.load(out)
+    assert data["A"].shape == (10, 10) and data["C"].shape == (1, 10) and list(data["y_names"]) == ["boom.tip_v"]
+    assert data["x"][list(data["x_names"]).index("boom.q_dot")] == 0.5
+    again = run("linearize", spec, "--out", out)  # not overwritten without --force
+    assert again.returncode == 2 and "--force" in again.stderr
+    for args, words in ((("--set", "boom.q=abc"), "not a number"), (("--set", "nothing=1"), "not a free coordinate"),
+                        (("--output", "boom.nothing"), "is not a state, point or deflection"),
+                        (("--out", tmp_path / "ss.txt"), ".npz or a .json")):
+        bad = run("linearize", spec, *args)
+        assert bad.returncode == 2 and words in bad.stderr and "Traceback" not in bad.stderr, bad.stderr

@@ -40,8 +40,21 @@ ctypedef int (*jac_fn)(double, const double *, const double *, const double *, c
 
 cdef double PI = 3.14159265358979323846
 
-LAW_PID = 0
-LAW_COMPUTED_TORQUE = 1
+DEF LAW_PID = 0
+DEF LAW_COMPUTED_TORQUE = 1
+
+# status codes of the nogil evaluations and integrators (Drive._raise turns them into exceptions)
+DEF E_INPUT = 1          # a non-finite input (err_k: the coordinate)
+DEF E_PRESCRIBED = 2     # a non-finite prescribed value
+DEF E_STATE = 3          # a non-finite state
+DEF E_SINGULAR_FIRST = 4 # the mass matrix not positive definite at the first evaluation (err_k: pivot)
+DEF E_NOT_PD = 5         # ... later in the run
+DEF E_LEFT = 6           # a watched slide left its collar (left_*)
+DEF E_MAXFEV = 7         # more rhs evaluations than max_nfev
+DEF E_MAXSTEPS = 8       # more steps than max_steps (err_k: steps)
+DEF E_PYTHON = 9         # a Python profile raised (pyexc)
+DEF E_STEP = 10          # the step size fell below its floor
+DEF E_DIVERGED = 11      # the error estimate or the state became NaN or infinite
 
 
 class LeftCollar(Exception):
@@ -277,6 +290,17 @@ cdef class Drive:
     cdef double[::1] lim_lower, lim_upper
     cdef readonly int left_which  # the watched coordinate that left, or -1
     cdef readonly double left_t, left_value
+    # what the last failing status code refers to (see _raise)
+    cdef int err_k
+    cdef double err_t, err_v
+    cdef object pyexc
+    cdef str err_method
+    # the C integrators' progress callback and counts
+    cdef bint has_progress
+    cdef object progress
+    cdef double progress_every
+    cdef Py_ssize_t o_count
+    cdef long o_steps, o_rejected
 
     def __init__(self, capsules, int nq, int npr, p, kind, offset, data, list callables,
                  law, measure, act, zslot, kp, ki, kd, joint_of_motor, rigid_zero, ct_motor):
@@ -339,7 +363,7 @@ cdef class Drive:
         """Stop watching (what left, if anything, stays in ``left_which``, ``left_t``, ``left_value``)."""
         self.nlim = 0
 
-    cdef int _outside(self, const double *s) noexcept:
+    cdef int _outside(self, const double *s) noexcept nogil:
         """The first watched coordinate outside its bounds at ``s``, or -1."""
         cdef int k
         cdef double v
@@ -349,29 +373,43 @@ cdef class Drive:
                 return k
         return -1
 
-    cdef int _check_limits(self, double t, const double *s) except -1:
+    cdef int _limits_c(self, double t, const double *s) noexcept nogil:
+        """``E_LEFT`` (with ``left_*`` set) if a watched coordinate left its bounds, else 0."""
         cdef int k = self._outside(s)
         if k >= 0:
             self.left_which, self.left_t, self.left_value = k, t, s[self.lim_index[k]]
-            raise LeftCollar(k)
+            return E_LEFT
         return 0
 
-    cdef int _profile(self, int k, double t, double *out) except -1:
+    cdef int _check_limits(self, double t, const double *s) except -1:
+        if self._limits_c(t, s):
+            raise LeftCollar(self.left_which)
+        return 0
+
+    cdef int _profile(self, int k, double t, double *out) noexcept nogil:
+        """A profile's value, rate and acceleration at ``t``; a Python one is called with the GIL (its error
+        is kept in ``pyexc``: returns ``E_PYTHON``)."""
         cdef int kd = self.kind[k]
         if kd == 6:
-            v = self.callables[self.offset[k]](t)
-            out[0], out[1], out[2] = v
+            with gil:
+                try:
+                    v = self.callables[self.offset[k]](t)
+                    out[0], out[1], out[2] = v
+                except BaseException as exc:
+                    self.pyexc = exc
+                    return E_PYTHON
         else:
             _eval(kd, &self.data[self.offset[k]], t, out)
         return 0
 
-    cdef int _inputs(self, double t, const double *x, const double *z) except -1:
-        """Prescribed values into pr, inputs plus control efforts into u."""
-        cdef int nq = self.nq, npr = self.npr, k, j, m, a, any_ct = 0
+    cdef int _inputs_c(self, double t, const double *x, const double *z) noexcept nogil:
+        """Prescribed values into pr, inputs plus control efforts into u; a status code (``err_*`` say more)."""
+        cdef int nq = self.nq, npr = self.npr, k, j, m, any_ct = 0
         cdef double ref[3]
         cdef double e, ed, v
         for k in range(npr):
-            self._profile(k, t, ref)
+            if self._profile(k, t, ref):
+                return E_PYTHON
             self.pr[k] = ref[0]
             self.pr[npr + k] = ref[1]
             self.pr[2 * npr + k] = ref[2]
@@ -379,11 +417,13 @@ cdef class Drive:
             if self.kind[npr + k] == 0:
                 self.u[k] = 0.0
             else:
-                self._profile(npr + k, t, ref)
+                if self._profile(npr + k, t, ref):
+                    return E_PYTHON
                 self.u[k] = ref[0]
         for k in range(self.nc):
             if self.law[k] == LAW_PID:
-                self._profile(npr + nq + k, t, ref)
+                if self._profile(npr + nq + k, t, ref):
+                    return E_PYTHON
                 m = self.measure[k]
                 e = ref[0] - x[m]
                 self.err[k] = e
@@ -406,7 +446,8 @@ cdef class Drive:
                     self.xr[nq + j] = x[nq + m]
             for k in range(self.nc):
                 if self.law[k] == LAW_COMPUTED_TORQUE:
-                    self._profile(npr + nq + k, t, ref)
+                    if self._profile(npr + nq + k, t, ref):
+                        return E_PYTHON
                     m = self.measure[k]
                     self.qdd[m] = ref[2] + self.kd[k] * (ref[1] - x[nq + m]) + self.kp[k] * (ref[0] - x[m])
             for j in range(nq):
@@ -423,14 +464,21 @@ cdef class Drive:
                     self.u[self.act[k]] += v
         for k in range(nq):
             if not isfinite(self.u[k]):
-                raise FloatingPointError(f"the input on {self._name(k)} is {self.u[k]} at t={t:.6g}: an input "
-                                         "profile, a Python input function or a controller gave a non-finite "
-                                         "value")
+                return self._fail(E_INPUT, k, t, self.u[k])
         for k in range(3 * npr):
             if not isfinite(self.pr[k]):
-                raise FloatingPointError(f"the prescribed motion of {self._pname(k % npr)} is {self.pr[k]} at "
-                                         f"t={t:.6g}: its profile gave a non-finite value")
+                return self._fail(E_PRESCRIBED, k % npr, t, self.pr[k])
         return 0
+
+    cdef int _inputs(self, double t, const double *x, const double *z) except -1:
+        cdef int rc = self._inputs_c(t, x, z)
+        if rc:
+            self._raise(rc)
+        return 0
+
+    cdef inline int _fail(self, int code, int k, double t, double v) noexcept nogil:
+        self.err_k, self.err_t, self.err_v = k, t, v
+        return code
 
     def set_names(self, q_names, prescribed_names):
         """Coordinate names for the messages."""
@@ -443,37 +491,77 @@ cdef class Drive:
     def _pname(self, int k):
         return self.pnames[k] if k < len(self.pnames) else f"prescribed coordinate {k}"
 
-    cdef int _deriv(self, double t, double *s, double *o) except -1:
-        """``o = d/dt [x, z]`` at ``(t, s)``: inputs and controllers, the model's rhs, the PID errors."""
+    cdef int _deriv_c(self, double t, double *s, double *o) noexcept nogil:
+        """``o = d/dt [x, z]`` at ``(t, s)``: inputs and controllers, the model's rhs, the PID errors.
+        Returns 0 or a status code (:meth:`_raise` turns it into the exception)."""
         cdef int nq = self.nq, k, rc
         cdef double big = 0.0
-        self._inputs(t, s, s + 2 * nq)
+        rc = self._inputs_c(t, s, s + 2 * nq)
+        if rc:
+            return rc
         rc = self.rhs(t, s, &self.pr[0], &self.p[0], &self.u[0], o)
         self.nfev += 1
         if self.max_nfev and self.nfev > self.max_nfev:
-            raise TooManySteps(self.nfev, t)
+            return self._fail(E_MAXFEV, 0, t, <double>self.nfev)
         if rc:
             for k in range(2 * nq + self.nz):
                 if not isfinite(s[k]):
-                    raise FloatingPointError(
-                        f"the state is not finite at t={t:.6g} ({self._name(k % nq) if k < 2 * nq else 'a PID integral'}"
-                        f" = {s[k]}): the integration has diverged; use a stiff method (radau5, LSODA) or tighter "
-                        "tolerances")
+                    return self._fail(E_STATE, k, t, s[k])
                 big = max(big, fabs(s[k]))
-            self._check_limits(t, s)
-            if self.nfev == 1:
-                raise FloatingPointError(
-                    f"the mass matrix is singular at t={t:.6g}, the first evaluation (at {self._name(rc - 1)}): that "
-                    "coordinate moves no mass or inertia with these parameters; give its link mass "
-                    "(or a payload), or make the coordinate prescribed or locked")
-            raise FloatingPointError(
-                f"mass matrix is not positive definite (pivot {rc}, {self._name(rc - 1)}) at t={t}, largest "
-                f"|state| {big:.3g}: the integration has most likely diverged; use a stiff "
-                "method (radau5, Radau, LSODA) or tighter tolerances")
+            if self._limits_c(t, s):
+                return E_LEFT
+            return self._fail(E_SINGULAR_FIRST if self.nfev == 1 else E_NOT_PD, rc, t, big)
         for k in range(self.nc):
             if self.zslot[k] >= 0:
                 o[2 * nq + self.zslot[k]] = self.err[k]
         return 0
+
+    cdef int _deriv(self, double t, double *s, double *o) except -1:
+        cdef int rc = self._deriv_c(t, s, o)
+        if rc:
+            self._raise(rc)
+        return 0
+
+    cdef int _raise(self, int code) except -1:
+        """The exception of a status code of the nogil evaluations and integrators."""
+        cdef int nq = self.nq, k = self.err_k
+        cdef double t = self.err_t, v = self.err_v
+        if code == E_PYTHON:
+            exc, self.pyexc = self.pyexc, None
+            raise exc
+        if code == E_LEFT:
+            raise LeftCollar(self.left_which)
+        if code == E_MAXFEV:
+            raise TooManySteps(<long>v, t)
+        if code == E_MAXSTEPS:
+            raise TooManySteps(k, t)
+        if code == E_INPUT:
+            raise FloatingPointError(f"the input on {self._name(k)} is {v} at t={t:.6g}: an input profile, a "
+                                     "Python input function or a controller gave a non-finite value")
+        if code == E_PRESCRIBED:
+            raise FloatingPointError(f"the prescribed motion of {self._pname(k)} is {v} at t={t:.6g}: its profile "
+                                     "gave a non-finite value")
+        if code == E_STATE:
+            raise FloatingPointError(
+                f"the state is not finite at t={t:.6g} ({self._name(k % nq) if k < 2 * nq else 'a PID integral'}"
+                f" = {v}): the integration has diverged; use a stiff method (radau5, LSODA) or tighter tolerances")
+        if code == E_SINGULAR_FIRST:
+            raise FloatingPointError(
+                f"the mass matrix is singular at t={t:.6g}, the first evaluation (at {self._name(k - 1)}): that "
+                "coordinate moves no mass or inertia with these parameters; give its link mass "
+                "(or a payload), or make the coordinate prescribed or locked")
+        if code == E_NOT_PD:
+            raise FloatingPointError(
+                f"mass matrix is not positive definite (pivot {k}, {self._name(k - 1)}) at t={t}, largest "
+                f"|state| {v:.3g}: the integration has most likely diverged; use a stiff "
+                "method (radau5, Radau, LSODA) or tighter tolerances")
+        if code == E_STEP:
+            raise FloatingPointError(f"{self.err_method}: the step size became too small at t={t:.6g}; the model "
+                                     "is stiff or has diverged: use method='radau5' or 'LSODA'")
+        if code == E_DIVERGED:
+            raise FloatingPointError(f"{self.err_method}: the state became infinite or NaN after t={t:.6g}; the "
+                                     "integration has diverged" + (f"; take a smaller dt (now {v:g} s)" if v > 0 else ""))
+        raise RuntimeError(f"drive status {code}")
 
     cdef int _jacobian(self, double t, const double *s, double *J) except -1:
         """``J = d/ds [x_dot, z_dot]`` (n x n, row-major, n = 2 nq + nz) at ``(t, s)``: the model's analytic
@@ -582,219 +670,294 @@ cdef class Drive:
         return out
 
     # -- integrators in C ---------------------------------------------------------
+    cdef int _report(self, double t, double *last) noexcept nogil:
+        """The progress callback with the simulated time, at most every ``progress_every`` seconds."""
+        if self.has_progress and _now() - last[0] >= self.progress_every:
+            last[0] = _now()
+            with gil:
+                try:
+                    self.progress(t)
+                except BaseException as exc:
+                    self.pyexc = exc
+                    return E_PYTHON
+        return 0
+
+    def _finish(self, int rc, te, result, Py_ssize_t keep):
+        """``(t, s)`` of a C integration up to output ``keep``: returned when a watched slide left its
+        collar, kept in :attr:`partial` and raised as its exception otherwise."""
+        self.has_progress, self.progress = False, None
+        if rc == 0:
+            return np.asarray(te).copy(), result
+        if rc == E_LEFT:
+            return np.asarray(te)[:keep].copy(), result[:keep]
+        self.partial = (np.asarray(te)[:keep].copy(), result[:keep].copy())
+        self._raise(rc)
+
+    def _start(self, str method, progress, double progress_every):
+        self.err_method, self.left_which = method, -1
+        self.has_progress, self.progress, self.progress_every = progress is not None, progress, progress_every
+
     def rk4(self, double t0, double t1, s0, double dt, t_eval=None, progress=None, double progress_every=0.25):
         """Classical Runge–Kutta of order 4 with fixed step ``dt``, the last step shortened to end at
-        ``t1``, in C. Returns ``(t, s)``: at every step, or at ``t_eval`` (ascending, within
-        ``[t0, t1]``) by cubic Hermite interpolation of the steps. ``nfev`` counts the calls."""
-        cdef Py_ssize_t n = 2 * self.nq + self.nz, i, k, m = 0, j = 0
+        ``t1``, in C (without the GIL, unless a profile is a Python function). Returns ``(t, s)``: at
+        every step, or at ``t_eval`` (ascending, within ``[t0, t1]``) by cubic Hermite interpolation
+        of the steps. ``nfev`` counts the calls."""
+        cdef Py_ssize_t n = 2 * self.nq + self.nz, m
         cdef long nsteps = max(<long>ceil((t1 - t0) / dt - 1e-9), 1)
-        cdef double t, tn, h, sx, h00, h10, h01, h11
-        cdef double last_report = _now()
+        cdef int rc
         if np.shape(s0) != (n,):
             raise ValueError(f"state: expected {n} values, got shape {np.shape(s0)}")
-        cdef double[::1] x = np.array(s0, dtype=float), xn = np.empty(n), k1 = np.empty(n), k2 = np.empty(n)
-        cdef double[::1] k3 = np.empty(n), k4 = np.empty(n), tmp = np.empty(n), fn = np.empty(n)
+        cdef double[::1] x = np.array(s0, dtype=float)
+        cdef double[:, ::1] work = np.empty((8, n))
         cdef double[::1] te
-        cdef double[:, ::1] out
-        dense = t_eval is not None
+        cdef bint dense = t_eval is not None
         if dense:
             te = np.ascontiguousarray(t_eval, dtype=float)
-            m = te.shape[0]
         else:
             te = np.minimum(t0 + dt * np.arange(nsteps + 1), t1)
             te[nsteps] = t1
-            m = nsteps + 1
-        result = np.empty((m, n))
-        out = result
-        self.left_which = -1
-        k = 0
-        try:
-            self._check_limits(t0, &x[0])
-            self._deriv(t0, &x[0], &k1[0])
-            for k in range(nsteps):
-                if not dense:
-                    out[k, :] = x
-                t = min(t0 + dt * k, t1)
-                tn = t1 if k == nsteps - 1 else min(t0 + dt * (k + 1), t1)  # the last step ends at t1
-                h = tn - t
-                for i in range(n):
-                    tmp[i] = x[i] + h / 2 * k1[i]
-                self._deriv(t + h / 2, &tmp[0], &k2[0])
-                for i in range(n):
-                    tmp[i] = x[i] + h / 2 * k2[i]
-                self._deriv(t + h / 2, &tmp[0], &k3[0])
-                for i in range(n):
-                    tmp[i] = x[i] + h * k3[i]
-                self._deriv(t + h, &tmp[0], &k4[0])
-                for i in range(n):
-                    xn[i] = x[i] + h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i])
-                    if not isfinite(xn[i]):
-                        raise FloatingPointError(f"RK4 diverged at t={tn:.6g}; take a smaller dt (now {dt:g} s)")
-                self._check_limits(tn, &xn[0])
-                self._deriv(tn, &xn[0], &fn[0])
-                if dense:
-                    while j < m and te[j] <= tn:
-                        sx = (te[j] - t) / h
-                        h00 = (2 * sx - 3) * sx * sx + 1
-                        h10 = ((sx - 2) * sx + 1) * sx
-                        h01 = (3 - 2 * sx) * sx * sx
-                        h11 = (sx - 1) * sx * sx
-                        for i in range(n):
-                            out[j, i] = h00 * x[i] + h10 * h * k1[i] + h01 * xn[i] + h11 * h * fn[i]
-                        j += 1
-                x[:] = xn
-                k1[:] = fn
-                if progress is not None and _now() - last_report >= progress_every:
-                    last_report = _now()
-                    progress(tn)
-        except LeftCollar:  # the run up to the last output before the watched coordinate left
-            keep = j if dense else k + (1 if self.left_t > t0 else 0)
-            return np.asarray(te)[:keep].copy(), result[:keep]
-        except (FloatingPointError, TooManySteps):
-            keep = j if dense else k
-            self.partial = (np.asarray(te)[:keep].copy(), result[:keep].copy())
-            raise
-        if not dense:
-            out[nsteps, :] = x
-        return np.asarray(te).copy(), result
-
-    def dopri5(self, double t0, double t1, s0, double rtol, atol, t_eval, double max_step=INFINITY,
-               double first_step=0.0, long max_steps=0, progress=None, double progress_every=0.25):
-        """Dormand–Prince 5(4) with adaptive steps and its quartic dense output, in C: the algorithm of
-        scipy's ``RK45`` (same tableau, error norm, step control and first step), so the two agree to
-        round-off. Returns ``(t_eval, s, stats)`` with ``steps`` and ``rejected`` in ``stats``."""
-        cdef Py_ssize_t n = 2 * self.nq + self.nz, i, k, st, m, j = 0
-        cdef double t = t0, t_new, h, h_abs, min_step, err, sc, d0, d1, d2, h0, h1, xx, factor
-        cdef double px, px2, px3, px4
-        cdef bint accepted, rejected
-        cdef long steps = 0, nrejected = 0
-        if np.shape(s0) != (n,) or n == 0:
-            raise ValueError(f"state: expected {n} values (at least one), got shape {np.shape(s0)}")
-        cdef double[::1] y = np.array(s0, dtype=float), y_new = np.empty(n), tmp = np.empty(n)
-        cdef double[::1] at = np.broadcast_to(np.asarray(atol, dtype=float), (n,)).copy()
-        cdef double[:, ::1] K = np.zeros((7, n))
-        cdef double[::1] te = np.ascontiguousarray(t_eval, dtype=float)
         m = te.shape[0]
         result = np.empty((m, n))
         cdef double[:, ::1] out = result
+        self._start("rk4", progress, progress_every)
+        with nogil:
+            rc = self._rk4_c(t0, t1, dt, nsteps, dense, x, work, te, out)
+        return self._finish(rc, te, result, self.o_count)
+
+    cdef int _rk4_c(self, double t0, double t1, double dt, long nsteps, bint dense, double[::1] x,
+                    double[:, ::1] work, double[::1] te, double[:, ::1] out) noexcept nogil:
+        """The RK4 loop; outputs counted in ``o_count``; 0 or a status code."""
+        cdef Py_ssize_t n = x.shape[0], i, m = te.shape[0], j = 0
+        cdef long k
+        cdef int rc
+        cdef double t, tn, h, sx, h00, h10, h01, h11, last = _now()
+        cdef double *k1 = &work[0, 0]
+        cdef double *k2 = &work[1, 0]
+        cdef double *k3 = &work[2, 0]
+        cdef double *k4 = &work[3, 0]
+        cdef double *tmp = &work[4, 0]
+        cdef double *fn = &work[5, 0]
+        cdef double *xn = &work[6, 0]
+        self.o_count = 0
+        rc = self._limits_c(t0, &x[0])
+        if rc:
+            return rc
+        rc = self._deriv_c(t0, &x[0], k1)
+        if rc:
+            return rc
+        for k in range(nsteps):
+            if not dense:
+                out[k, :] = x
+                self.o_count = k + 1
+            t = min(t0 + dt * k, t1)
+            tn = t1 if k == nsteps - 1 else min(t0 + dt * (k + 1), t1)  # the last step ends at t1
+            h = tn - t
+            for i in range(n):
+                tmp[i] = x[i] + h / 2 * k1[i]
+            rc = self._deriv_c(t + h / 2, tmp, k2)
+            if rc:
+                return rc
+            for i in range(n):
+                tmp[i] = x[i] + h / 2 * k2[i]
+            rc = self._deriv_c(t + h / 2, tmp, k3)
+            if rc:
+                return rc
+            for i in range(n):
+                tmp[i] = x[i] + h * k3[i]
+            rc = self._deriv_c(t + h, tmp, k4)
+            if rc:
+                return rc
+            for i in range(n):
+                xn[i] = x[i] + h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i])
+                if not isfinite(xn[i]):
+                    return self._fail(E_DIVERGED, 0, t, dt)
+            rc = self._limits_c(tn, xn)
+            if rc:
+                return rc
+            rc = self._deriv_c(tn, xn, fn)
+            if rc:
+                return rc
+            if dense:
+                while j < m and te[j] <= tn:
+                    sx = (te[j] - t) / h
+                    h00 = (2 * sx - 3) * sx * sx + 1
+                    h10 = ((sx - 2) * sx + 1) * sx
+                    h01 = (3 - 2 * sx) * sx * sx
+                    h11 = (sx - 1) * sx * sx
+                    for i in range(n):
+                        out[j, i] = h00 * x[i] + h10 * h * k1[i] + h01 * xn[i] + h11 * h * fn[i]
+                    j += 1
+                    self.o_count = j
+            for i in range(n):
+                x[i] = xn[i]
+                k1[i] = fn[i]
+            rc = self._report(tn, &last)
+            if rc:
+                return rc
+        if not dense:
+            out[nsteps, :] = x
+            self.o_count = nsteps + 1
+        return 0
+
+    def dopri5(self, double t0, double t1, s0, double rtol, atol, t_eval, double max_step=INFINITY,
+               double first_step=0.0, long max_steps=0, progress=None, double progress_every=0.25):
+        """Dormand–Prince 5(4) with adaptive steps and its quartic dense output, in C (without the GIL,
+        unless a profile is a Python function): the algorithm of scipy's ``RK45`` (same tableau, error
+        norm, step control and first step), so the two agree to round-off. Returns
+        ``(t_eval, s, stats)`` with ``steps`` and ``rejected`` in ``stats``."""
+        cdef Py_ssize_t n = 2 * self.nq + self.nz
+        cdef int rc
+        if np.shape(s0) != (n,) or n == 0:
+            raise ValueError(f"state: expected {n} values (at least one), got shape {np.shape(s0)}")
+        cdef double[::1] y = np.array(s0, dtype=float)
+        cdef double[::1] at = np.broadcast_to(np.asarray(atol, dtype=float), (n,)).copy()
+        cdef double[:, ::1] K = np.zeros((9, n))
+        cdef double[::1] te = np.ascontiguousarray(t_eval, dtype=float)
+        result = np.empty((te.shape[0], n))
+        cdef double[:, ::1] out = result
+        self._start("dopri5", progress, progress_every)
+        with nogil:
+            rc = self._dopri5_c(t0, t1, y, rtol, at, te, max_step, first_step, max_steps, K, out)
+        stats = {"steps": self.o_steps, "rejected": self.o_rejected}
+        t, x = self._finish(rc, te, result, self.o_count)
+        return t, x, stats
+
+    cdef int _dopri5_c(self, double t0, double t1, double[::1] y, double rtol, double[::1] at, double[::1] te,
+                       double max_step, double first_step, long max_steps, double[:, ::1] K,
+                       double[:, ::1] out) noexcept nogil:
+        """The Dormand–Prince loop; ``K`` holds the 7 stages, then ``y_new`` and a scratch row. Counts in
+        ``o_count``, ``o_steps``, ``o_rejected``; returns 0 or a status code."""
+        cdef Py_ssize_t n = y.shape[0], i, k, st, m = te.shape[0], j = 0
+        cdef double t = t0, t_new, h, h_abs, min_step, err, sc, d0, d1, d2, h0, h1, xx, factor
+        cdef double px, px2, px3, px4, last = _now()
+        cdef bint accepted, rejected
+        cdef int rc
+        cdef double *y_new = &K[7, 0]
+        cdef double *tmp = &K[8, 0]
         cdef double A[6][5]
         cdef double B[6]
         cdef double C[6]
         cdef double E[7]
         cdef double P[7][4]
-        cdef double last_report = _now()
         _tableau(A, B, C, E, P)
-        self.left_which = -1
-        try:
-            self._check_limits(t, &y[0])
-            self._deriv(t, &y[0], &K[0, 0])
-            if first_step > 0:
-                h_abs = first_step
-            else:  # scipy.integrate._ivp.common.select_initial_step, order 4
-                d0 = 0.0
-                d1 = 0.0
+        self.o_count = self.o_steps = self.o_rejected = 0
+        rc = self._limits_c(t, &y[0])
+        if rc:
+            return rc
+        rc = self._deriv_c(t, &y[0], &K[0, 0])
+        if rc:
+            return rc
+        if first_step > 0:
+            h_abs = first_step
+        else:  # scipy.integrate._ivp.common.select_initial_step, order 4
+            d0 = 0.0
+            d1 = 0.0
+            for i in range(n):
+                sc = at[i] + fabs(y[i]) * rtol
+                d0 += (y[i] / sc) ** 2
+                d1 += (K[0, i] / sc) ** 2
+            d0 = sqrt(d0 / n)
+            d1 = sqrt(d1 / n)
+            h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
+            h0 = min(h0, fabs(t1 - t0))
+            for i in range(n):
+                tmp[i] = y[i] + h0 * K[0, i]
+            rc = self._deriv_c(t0 + h0, tmp, &K[1, 0])
+            if rc:
+                return rc
+            d2 = 0.0
+            for i in range(n):
+                sc = at[i] + fabs(y[i]) * rtol
+                d2 += ((K[1, i] - K[0, i]) / sc) ** 2
+            d2 = sqrt(d2 / n) / h0
+            if d1 <= 1e-15 and d2 <= 1e-15:
+                h1 = max(1e-6, h0 * 1e-3)
+            else:
+                h1 = pow(0.01 / max(d1, d2), 1.0 / 5.0)
+            h_abs = min(100 * h0, h1, fabs(t1 - t0), max_step)
+        while j < m and te[j] <= t0:  # output at the start
+            out[j, :] = y
+            j += 1
+        self.o_count = j
+        while t < t1:
+            min_step = 10 * fabs(nextafter(t, INFINITY) - t)
+            if h_abs > max_step:
+                h_abs = max_step
+            elif h_abs < min_step:
+                h_abs = min_step
+            accepted = False
+            rejected = False
+            while not accepted:
+                if h_abs < min_step:
+                    return self._fail(E_STEP, 0, t, h_abs)
+                t_new = t + h_abs
+                if t_new > t1:
+                    t_new = t1
+                h = t_new - t
+                h_abs = fabs(h)
+                for st in range(1, 6):
+                    for i in range(n):
+                        xx = 0.0
+                        for k in range(st):
+                            xx += K[k, i] * A[st][k]
+                        tmp[i] = y[i] + xx * h
+                    rc = self._deriv_c(t + C[st] * h, tmp, &K[st, 0])
+                    if rc:
+                        return rc
                 for i in range(n):
-                    sc = at[i] + fabs(y[i]) * rtol
-                    d0 += (y[i] / sc) ** 2
-                    d1 += (K[0, i] / sc) ** 2
-                d0 = sqrt(d0 / n)
-                d1 = sqrt(d1 / n)
-                h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
-                h0 = min(h0, fabs(t1 - t0))
+                    xx = 0.0
+                    for k in range(6):
+                        xx += K[k, i] * B[k]
+                    y_new[i] = y[i] + h * xx
+                rc = self._deriv_c(t + h, y_new, &K[6, 0])
+                if rc:
+                    return rc
+                err = 0.0
                 for i in range(n):
-                    tmp[i] = y[i] + h0 * K[0, i]
-                self._deriv(t0 + h0, &tmp[0], &K[1, 0])
-                d2 = 0.0
-                for i in range(n):
-                    sc = at[i] + fabs(y[i]) * rtol
-                    d2 += ((K[1, i] - K[0, i]) / sc) ** 2
-                d2 = sqrt(d2 / n) / h0
-                if d1 <= 1e-15 and d2 <= 1e-15:
-                    h1 = max(1e-6, h0 * 1e-3)
+                    xx = 0.0
+                    for k in range(7):
+                        xx += K[k, i] * E[k]
+                    sc = at[i] + max(fabs(y[i]), fabs(y_new[i])) * rtol
+                    err += (xx * h / sc) ** 2
+                err = sqrt(err / n) if n else 0.0
+                if err < 1:
+                    factor = 10.0 if err == 0 else min(10.0, 0.9 * pow(err, -0.2))
+                    if rejected:
+                        factor = min(1.0, factor)
+                    h_abs *= factor
+                    accepted = True
                 else:
-                    h1 = pow(0.01 / max(d1, d2), 1.0 / 5.0)
-                h_abs = min(100 * h0, h1, fabs(t1 - t0), max_step)
-            while j < m and te[j] <= t0:  # output at the start
-                out[j, :] = y
+                    if not isfinite(err):
+                        return self._fail(E_DIVERGED, 0, t, 0.0)
+                    h_abs *= max(0.2, 0.9 * pow(err, -0.2))
+                    rejected = True
+                    self.o_rejected += 1
+            self.o_steps += 1
+            if max_steps and self.o_steps >= max_steps and t_new < t1:
+                return self._fail(E_MAXSTEPS, self.o_steps, t_new, 0.0)
+            rc = self._limits_c(t_new, y_new)
+            if rc:
+                return rc
+            while j < m and te[j] <= t_new:  # the dense output of this step
+                px = (te[j] - t) / h
+                px2 = px * px
+                px3 = px2 * px
+                px4 = px3 * px
+                for i in range(n):
+                    xx = 0.0
+                    for k in range(7):
+                        xx += K[k, i] * (P[k][0] * px + P[k][1] * px2 + P[k][2] * px3 + P[k][3] * px4)
+                    out[j, i] = y[i] + h * xx
                 j += 1
-            while t < t1:
-                min_step = 10 * fabs(nextafter(t, INFINITY) - t)
-                if h_abs > max_step:
-                    h_abs = max_step
-                elif h_abs < min_step:
-                    h_abs = min_step
-                accepted = False
-                rejected = False
-                while not accepted:
-                    if h_abs < min_step:
-                        raise FloatingPointError(f"dopri5: the step size became too small at t={t:.6g}; the model "
-                                                 "is stiff or has diverged: use method='Radau' or 'LSODA'")
-                    t_new = t + h_abs
-                    if t_new > t1:
-                        t_new = t1
-                    h = t_new - t
-                    h_abs = fabs(h)
-                    for st in range(1, 6):
-                        for i in range(n):
-                            xx = 0.0
-                            for k in range(st):
-                                xx += K[k, i] * A[st][k]
-                            tmp[i] = y[i] + xx * h
-                        self._deriv(t + C[st] * h, &tmp[0], &K[st, 0])
-                    for i in range(n):
-                        xx = 0.0
-                        for k in range(6):
-                            xx += K[k, i] * B[k]
-                        y_new[i] = y[i] + h * xx
-                    self._deriv(t + h, &y_new[0], &K[6, 0])
-                    err = 0.0
-                    for i in range(n):
-                        xx = 0.0
-                        for k in range(7):
-                            xx += K[k, i] * E[k]
-                        sc = at[i] + max(fabs(y[i]), fabs(y_new[i])) * rtol
-                        err += (xx * h / sc) ** 2
-                    err = sqrt(err / n) if n else 0.0
-                    if err < 1:
-                        factor = 10.0 if err == 0 else min(10.0, 0.9 * pow(err, -0.2))
-                        if rejected:
-                            factor = min(1.0, factor)
-                        h_abs *= factor
-                        accepted = True
-                    else:
-                        if not isfinite(err):
-                            raise FloatingPointError(f"dopri5: the state became infinite or NaN after t={t:.6g}; "
-                                                     "the integration has diverged")
-                        h_abs *= max(0.2, 0.9 * pow(err, -0.2))
-                        rejected = True
-                        nrejected += 1
-                steps += 1
-                if max_steps and steps >= max_steps and t_new < t1:
-                    raise TooManySteps(steps, t_new)
-                self._check_limits(t_new, &y_new[0])
-                while j < m and te[j] <= t_new:  # the dense output of this step
-                    px = (te[j] - t) / h
-                    px2 = px * px
-                    px3 = px2 * px
-                    px4 = px3 * px
-                    for i in range(n):
-                        xx = 0.0
-                        for k in range(7):
-                            xx += K[k, i] * (P[k][0] * px + P[k][1] * px2 + P[k][2] * px3 + P[k][3] * px4)
-                        out[j, i] = y[i] + h * xx
-                    j += 1
-                t = t_new
-                y[:] = y_new
-                K[0, :] = K[6, :]
-                if progress is not None and _now() - last_report >= progress_every:
-                    last_report = _now()
-                    progress(t)
-        except LeftCollar:  # the run up to the last output before the watched coordinate left
-            return np.asarray(te)[:j].copy(), result[:j], {"steps": steps, "rejected": nrejected}
-        except (FloatingPointError, TooManySteps):
-            self.partial = (np.asarray(te)[:j].copy(), result[:j].copy())
-            raise
-        return np.asarray(te).copy(), result, {"steps": steps, "rejected": nrejected}
+            self.o_count = j
+            t = t_new
+            for i in range(n):
+                y[i] = y_new[i]
+                K[0, i] = K[6, i]
+            rc = self._report(t, &last)
+            if rc:
+                return rc
+        return 0
 
     def radau5(self, double t0, double t1, s0, double rtol, atol, t_eval, double max_step=INFINITY,
                double first_step=0.0, long max_steps=0, progress=None, double progress_every=0.25):
