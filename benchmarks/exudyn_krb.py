@@ -119,7 +119,7 @@ class SolveFailed(RuntimeError):
     """Exudyn's Newton did not converge within a step; ``time`` is where it stopped."""
 
     def __init__(self, n_elements: int, step: float, time: float):
-        super().__init__(f"Exudyn failed at t = {time:g} s ({n_elements} elements, step {step:g} s)")
+        super().__init__(f"Exudyn's Newton failed at t = {time:g} s ({n_elements} elements, step {step:g} s)")
         self.time = time
 
 
@@ -146,7 +146,7 @@ def _build(exu, n_elements: int, travel: float, ramp: float):
     ground = mbs.AddMarker(MarkerBodyRigid(bodyNumber=mbs.AddObject(ObjectGround()), localPosition=[0.0, 0.0, 0.0]))
     root = mbs.AddMarker(MarkerNodeRigid(nodeNumber=nodes[0]))
 
-    def clamp_offset(mbs, t, item, parameters):
+    def clamp_offset(mbs, t, item, parameters):  # hub_angle in math, not numpy: called every Newton iteration
         s = min(t / ramp, 1.0)
         return [0.0, 0.0, 0.0, 0.0, 0.0, travel * (s - math.sin(2.0 * math.pi * s) / (2.0 * math.pi))]
 
@@ -335,8 +335,8 @@ def main() -> None:
           f"at {ref['t_peak']:.2f} s; last step refinement changes it {ref['step_change_pct']:.3f} %, "
           f"last mesh refinement {ref['mesh_change_pct']:.3f} % "
           f"({'converged' if ref['converged'] else 'NOT converged'} at {100 * PEAK_TOL:g} %)")
-    print(f"coarsest within {100 * HISTORY_TOL:g} % under refinement (*): {coarse['elements']} elements, step {coarse['step']:g} s, "
-          f"max deviation {coarse['max_dev_pct']:.3f} %, solve {coarse['solve_s']:.2f} s")
+    print(f"coarsest within {100 * HISTORY_TOL:g} % under refinement (*): {coarse['elements']} elements, "
+          f"step {coarse['step']:g} s, max deviation {coarse['max_dev_pct']:.3f} %, solve {coarse['solve_s']:.2f} s")
     print(f"slow spin-up ({slow['travel']:g} rad, {slow['elements']} elements, step {slow['step']:g} s): "
           f"lag {slow['lag_v']:+.5f} m at {slow['t_lag']:.2f} s, lead {slow['lead_v']:+.5f} m at "
           f"{slow['t_lead']:.2f} s; linear quasi-static {slow['linear_lag_v']:+.5f} m at {slow['linear_t_lag']:.2f} s "

@@ -16,6 +16,7 @@ from .models import Model, build  # noqa: E402
 from .profiles import Constant, Cycloidal, FromCallable, Quintic, Sine, Table  # noqa: E402
 from .results import Result  # noqa: E402
 from .simulate import simulate  # noqa: E402
+from .sweep import grid, sweep  # noqa: E402
 from .spec import (  # noqa: E402
     Backlash, Body, Controller, Coordinate, Friction, Link, Material, Offset, Payload, Section, Spec, TipLoad,
     Transmission,
@@ -23,6 +24,7 @@ from .spec import (  # noqa: E402
 
 __all__ = [
     "AppellError", "BuildError", "SpecError", "IntegrationError", "MotionLimitError", "Model", "build", "simulate", "Result",
+    "sweep", "grid",
     "Spec", "Link", "Coordinate", "Offset", "Body", "Material", "Section", "Payload",
     "Transmission", "Backlash", "Friction", "Controller", "TipLoad",
     "Constant", "Cycloidal", "Quintic", "Sine", "Table", "FromCallable",

@@ -138,6 +138,13 @@ def build(spec, formulation: str = "gibbs-appell", *, jacobian: bool = False, pr
     return Model(module, spec, formulation)
 
 
+def _rebuild(spec_dict, formulation, jacobian):
+    """The model of a pickled :class:`Model` (see ``Model.__reduce__``)."""
+    from .spec import Spec
+
+    return build(Spec.from_dict(spec_dict), formulation, jacobian=jacobian)
+
+
 def _find_built(spec, formulation, jacobian, progress, jobs):
     """The preset or cached library of this model, or None."""
     name, mid = module_name(spec, formulation, jacobian), model_id(spec, formulation, jacobian)
@@ -280,6 +287,12 @@ class Model:
 
     def __repr__(self):
         return f"<appell.Model {self.name!r} {self.formulation}: {len(self.q_names)} free, {len(self.prescribed_names)} prescribed>"
+
+    def __reduce__(self):
+        """A model pickles as its spec, formulation and whether it has derivatives, never as a pointer:
+        unpickled (in another process, on a Dask worker) it loads the compiled library from that
+        machine's cache or builds it. Inputs replaced with :meth:`with_inputs` are not carried."""
+        return _rebuild, (self.spec.to_dict(), self.formulation, self.has_jacobian)
 
     # -- arguments -------------------------------------------------------------
     def params(self, p=None) -> np.ndarray:
