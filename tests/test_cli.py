@@ -112,3 +112,23 @@ def test_linearize_prints_the_eigenvalues_and_writes_the_state_space(tmp_path):
                         (("--out", tmp_path / "ss.txt"), ".npz or a .json")):
         bad = run("linearize", spec, *args)
         assert bad.returncode == 2 and words in bad.stderr and "Traceback" not in bad.stderr, bad.stderr
+
+
+def test_sweep_writes_a_zarr_store_of_the_full_factorial(tmp_path):
+    pytest.importorskip("zarr")
+    import xarray as xr
+
+    out = tmp_path / "s.zarr"
+    r = run("sweep", ROOT / "examples" / "two_link_rp.toml", "--param", "arm.payload_mass=0.1:0.3:3",
+            "--param", "arm.mass=1.0,2.0", "--t-end", "0.1", "--samples", "11", "--output", "arm.q", "--out", out)
+    assert r.returncode == 0, r.stderr
+    assert "6 runs, 6 ok, 0 failed" in r.stdout
+    ds = xr.open_zarr(out)
+    assert ds.sizes["run"] == 6 and ds.sizes["time"] == 11
+    np.testing.assert_allclose(ds["arm.payload_mass"].values, [0.1, 0.1, 0.2, 0.2, 0.3, 0.3])
+    for args, words in ((("--param", "arm.mass=1:2"), "start:stop:count"), (("--param", "arm.mass"), "NAME="),
+                        (("--param", "arm.nope=1,2"), "unknown parameter"), ((), "--param"),
+                        (("--param", "arm.mass=1,2", "--out", tmp_path / "x.nc"), ".zarr"),
+                        (("--param", "arm.mass=1,2", "--out", out), "--force")):
+        bad = run("sweep", ROOT / "examples" / "two_link_rp.toml", *args)
+        assert bad.returncode == 2 and words in bad.stderr and "Traceback" not in bad.stderr, bad.stderr

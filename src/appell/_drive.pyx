@@ -390,16 +390,19 @@ cdef class Drive:
         """A profile's value, rate and acceleration at ``t``; a Python one is called with the GIL (its error
         is kept in ``pyexc``: returns ``E_PYTHON``)."""
         cdef int kd = self.kind[k]
-        if kd == 6:
+        if kd == 6:  # no Python objects of its own here: that would take the GIL on every call
             with gil:
-                try:
-                    v = self.callables[self.offset[k]](t)
-                    out[0], out[1], out[2] = v
-                except BaseException as exc:
-                    self.pyexc = exc
-                    return E_PYTHON
-        else:
-            _eval(kd, &self.data[self.offset[k]], t, out)
+                return self._call_profile(k, t, out)
+        _eval(kd, &self.data[self.offset[k]], t, out)
+        return 0
+
+    cdef int _call_profile(self, int k, double t, double *out) noexcept:
+        try:
+            v = self.callables[self.offset[k]](t)
+            out[0], out[1], out[2] = v
+        except BaseException as exc:
+            self.pyexc = exc
+            return E_PYTHON
         return 0
 
     cdef int _inputs_c(self, double t, const double *x, const double *z) noexcept nogil:
@@ -675,11 +678,15 @@ cdef class Drive:
         if self.has_progress and _now() - last[0] >= self.progress_every:
             last[0] = _now()
             with gil:
-                try:
-                    self.progress(t)
-                except BaseException as exc:
-                    self.pyexc = exc
-                    return E_PYTHON
+                return self._call_progress(t)
+        return 0
+
+    cdef int _call_progress(self, double t) noexcept:
+        try:
+            self.progress(t)
+        except BaseException as exc:
+            self.pyexc = exc
+            return E_PYTHON
         return 0
 
     def _finish(self, int rc, te, result, Py_ssize_t keep):

@@ -1,4 +1,4 @@
-"""Command line: ``appell build|simulate|info|modes|linearize|bench SPEC``."""
+"""Command line: ``appell build|simulate|info|modes|linearize|sweep|bench SPEC``."""
 
 from __future__ import annotations
 
@@ -174,6 +174,65 @@ def cmd_linearize(args) -> int:
     return 0
 
 
+def parse_values(text: str):
+    """``a:b:n`` (n evenly spaced values from a to b) or ``v1,v2,...``."""
+    import numpy as np
+
+    try:
+        if ":" in text:
+            a, b, n = text.split(":")
+            if int(n) < 1:
+                raise ValueError
+            return np.linspace(float(a), float(b), int(n))
+        return np.array([float(v) for v in text.split(",")])
+    except ValueError:
+        raise AppellError(f"--param: {text!r} is not a range start:stop:count or a list v1,v2,...") from None
+
+
+def cmd_sweep(args) -> int:
+    """One simulation per combination of the --param values (full factorial), into a Zarr store."""
+    import numpy as np
+
+    from .sweep import grid, sweep
+
+    spec, model = _load(args)
+    axes = {}
+    for item in args.param or []:
+        name, eq, values = item.partition("=")
+        if not eq:
+            raise AppellError(f"--param {item}: give NAME=start:stop:count or NAME=v1,v2,...")
+        axes[name] = parse_values(values)
+    if not axes:
+        raise AppellError("give at least one --param NAME=start:stop:count (or NAME=v1,v2,...)")
+    out = Path(args.out)
+    if out.suffix != ".zarr":
+        raise AppellError(f"--out {args.out}: a sweep is written to a Zarr store; give a path ending in .zarr")
+    if out.exists() and not args.force:
+        raise AppellError(f"--out {args.out}: exists already; give another path, or --force to overwrite it")
+    sim = spec.simulate
+    t_end = args.t_end if args.t_end is not None else sim.t_end
+    table = grid(axes)
+    method = args.method or "dopri5"
+    options = dict(rtol=args.rtol or sim.rtol, atol=args.atol or sim.atol)
+    if method.lower() == "rk4":
+        options = dict(dt=args.dt or sim.dt or 1e-3)
+    n = len(next(iter(table.values())))
+    _say(f"sweeping {n} runs of {t_end:g} s with {method} ...")
+    ds = sweep(model, table, (0.0, t_end), outputs=args.output, method=method, n_jobs=args.jobs,
+               samples=args.samples or sim.samples, out=str(out), progress=True, **options)
+    status = ds["status"].values
+    failed = int(np.sum(status != "ok"))
+    print(f"{model.name}: {n} runs, {n - failed} ok, {failed} failed; wrote {out}")
+    for name in ds.data_vars:
+        if name in ("status", "message"):
+            continue
+        peak = np.abs(ds[name]).max(dim=[d for d in ds[name].dims if d != "run"]).values
+        print(f"  {name:<20} peak |value| over the runs: min {np.nanmin(peak):.6g}  max {np.nanmax(peak):.6g}")
+    for k in np.flatnonzero(status != "ok")[:5]:
+        print(f"  run {k} failed: {str(ds['message'].values[k])[:200]}")
+    return 0
+
+
 def cmd_bench(args) -> int:
     root = Path.cwd()
     if not (root / "benchmarks" / "__main__.py").exists():
@@ -231,6 +290,20 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
     p.add_argument("--full", action="store_true", help="print the matrices even when they are large")
     p.set_defaults(fn=cmd_linearize)
+    p = with_spec("sweep", "one simulation per combination of --param values, streamed to a Zarr store")
+    p.add_argument("--param", action="append", metavar="NAME=A:B:N|NAME=V1,V2",
+                   help="a parameter and its values: N values from A to B, or a list (full factorial)")
+    p.add_argument("--output", action="append", metavar="NAME",
+                   help="a state, prescribed coordinate, point or deflection (default: free coordinates, deflections)")
+    p.add_argument("--t-end", type=float, help="end time in s (default: the spec's [simulate] t_end)")
+    p.add_argument("--method", help="dopri5 (default), rk4, radau5 or a solve_ivp method")
+    p.add_argument("--rtol", type=float)
+    p.add_argument("--atol", type=float)
+    p.add_argument("--dt", type=float, help="RK4 step in s")
+    p.add_argument("--samples", type=int, help="output samples per run")
+    p.add_argument("--out", default="sweep.zarr", help="Zarr store (default ./sweep.zarr)")
+    p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
+    p.set_defaults(fn=cmd_sweep)
     p = sub.add_parser("bench", help="run the benchmark suite (from a source checkout)")
     p.add_argument("--quick", action="store_true")
     p.add_argument("--out", default="bench-out")
