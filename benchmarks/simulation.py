@@ -24,6 +24,17 @@ several repeats of each timed call):
     the Korayem arm's stiff variants (flexible links behind flexible
     transmissions); target: radau5 at least 20x faster than Radau with finite
     differences, and faster than LSODA.
+``exudyn``
+    The 30 s KRB spin-up in appell with 2, 4 and 6 modes (build included and
+    excluded) against Exudyn's nonlinear ANCF cable at the coarsest mesh and
+    step within 1 % of its own converged history (``benchmarks/exudyn_krb.py``,
+    whose stored converged history is the reference here).
+``sweep``
+    1000 Fig. 2 runs (0.5 s each, random payload and modulus) by
+    ``appell.sweep``: runs per second on 1 and 2 threads and on a Dask
+    LocalCluster of 2 workers (target: parallel efficiency >= 85 %), the
+    per-run overhead against one run's integration (target <= 10 %), and the
+    peak memory of streaming 200 and 2000 runs to Zarr (target: flat).
 
 Writes ``benchmarks/results/simulation.json`` and ``simulation.md`` (or
 ``--out DIR``) and prints the Markdown.
@@ -172,6 +183,97 @@ def part_stiff(t_end=1.0):
     return rows
 
 
+def part_exudyn(modes=(2, 4, 6)):
+    """The 30 s KRB spin-up: appell (build included and excluded) against Exudyn's ANCF cable at the coarsest
+    mesh and step within 1 % of its own converged history (``benchmarks/exudyn_krb.py``), in this run."""
+    import appell
+    from benchmarks import exudyn_krb
+
+    stored = json.loads(exudyn_krb.RESULTS.read_text())
+    ref, coarse = stored["histories"]["reference"], stored["coarsest"]
+    t_ref, v_ref = np.asarray(ref["t"]), np.asarray(ref["tip_v"])
+    peak = float(np.max(np.abs(v_ref)))
+    rows = []
+    for n in modes:
+        d = krb_beam().to_dict()
+        d["name"] = f"krb_spinup_{n}"
+        d["link"][0]["modes"] = n
+        start = time.perf_counter()
+        model = appell.build(appell.Spec.from_dict(d))
+        build_s = time.perf_counter() - start
+        start = time.perf_counter()
+        r = appell.simulate(model, (0.0, 30.0), method="dopri5", rtol=1e-8, atol=1e-11, t_eval=t_ref)
+        sim_s = time.perf_counter() - start
+        v = r.points()["beam.tip_v"]
+        rows.append({"tool": f"appell, {n} modes (dopri5 in C)", "build_s": build_s, "run_s": sim_s,
+                     "total_s": build_s + sim_s, "peak_v": float(v[np.argmax(np.abs(v))]),
+                     "max_dev_pct_of_peak": float(np.max(np.abs(v - v_ref)) / peak * 100)})
+        print(f"  exudyn part: appell {n} modes build {build_s:.2f} s run {sim_s:.3f} s", flush=True)
+    try:
+        start = time.perf_counter()
+        e = exudyn_krb.simulate_krb(coarse["elements"], coarse["step"], samples=len(t_ref))
+        wall = time.perf_counter() - start
+        rows.append({"tool": f"Exudyn ANCF cable, {coarse['elements']} elements, step {coarse['step']:g} s",
+                     "build_s": e["setup_s"], "run_s": e["solve_s"], "total_s": wall, "peak_v": e["peak_v"],
+                     "max_dev_pct_of_peak": float(np.max(np.abs(e["tip_v"] - v_ref)) / peak * 100)})
+    except ImportError as exc:
+        rows.append({"tool": "Exudyn", "status": f"not available: {exc}"})
+    return {"reference": stored["reference"], "rows": rows}
+
+
+def part_sweep(n_runs=1000, t_end=0.5):
+    """1000 Fig. 2 runs over payload and modulus: runs per second on 1 thread, 2 threads and a Dask
+    LocalCluster of 2 workers; the per-run overhead; peak memory of Zarr streaming against the run count."""
+    import appell
+
+    model = appell.build(EXAMPLES / "yuksel1997_fig2.toml")
+    rng = np.random.default_rng(1000)
+    table = {"arm.payload_mass": rng.uniform(0.0, 0.5, n_runs), "arm.youngs_modulus": rng.uniform(5e10, 9e10, n_runs)}
+    kw = dict(outputs=["arm.tip_v", "arm.tip_w"], samples=101, rtol=1e-8, atol=1e-11, progress=False)
+    rows = []
+    for label, extra in (("1 thread", {"n_jobs": 1}), ("2 threads", {"n_jobs": 2}), ("Dask LocalCluster, 2 workers",
+                                                                                     "dask")):
+        if extra == "dask":
+            from distributed import Client, LocalCluster
+
+            with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl, \
+                    Client(cl) as client:
+                client.run(lambda: __import__("appell").build(EXAMPLES / "yuksel1997_fig2.toml") and None)  # warm
+                start = time.perf_counter()
+                ds = appell.sweep(model, table, (0.0, t_end), client=client, chunk=50, **kw)
+                wall = time.perf_counter() - start
+        else:
+            start = time.perf_counter()
+            ds = appell.sweep(model, table, (0.0, t_end), **extra, **kw)
+            wall = time.perf_counter() - start
+        integ = float(np.nansum(ds["seconds"].values))
+        rows.append({"setting": label, "runs": n_runs, "wall_s": wall, "runs_per_s": n_runs / wall,
+                     "integration_s_per_run": integ / n_runs, "failed": int(np.sum(ds["status"].values != "ok"))})
+        print(f"  sweep {label}: {wall:.1f} s, {n_runs / wall:.2f} runs/s", flush=True)
+    base = rows[0]
+    for r in rows:
+        r["parallel_efficiency"] = r["runs_per_s"] / base["runs_per_s"] / (1 if r is base else 2)
+    base["overhead_per_run_pct"] = (base["wall_s"] / n_runs - base["integration_s_per_run"]) \
+        / base["integration_s_per_run"] * 100
+    memory = []
+    for n in (200, 2000):
+        code = ("import resource, sys, tempfile, numpy as np, appell\n"
+                f"m = appell.build({str(EXAMPLES / 'two_link_rp.toml')!r})\n"
+                f"t = {{'arm.payload_mass': np.linspace(0.1, 0.5, {n})}}\n"
+                "out = tempfile.mkdtemp() + '/s.zarr'\n"
+                "appell.sweep(m, t, (0.0, 0.05), samples=2001, out=out, chunk=50, progress=False,\n"
+                "             outputs=m.q_names + ['arm.tip'])\n"
+                "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)")
+        import subprocess
+        import sys
+
+        mb = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                  check=True).stdout.split()[-1])
+        memory.append({"runs": n, "peak_rss_MB": mb, "in_memory_MB_if_not_streamed": n * 2001 * 5 * 8 / 2**20})
+        print(f"  sweep memory {n} runs to Zarr: {mb:.0f} MB", flush=True)
+    return {"rows": rows, "memory": memory}
+
+
 def markdown(results) -> str:
     out = ["# Simulation in C: Jacobians, integrator overhead, stiff models", "",
            f"{results['meta']['date']}, {results['meta']['machine']}, one run (side by side).", ""]
@@ -200,13 +302,42 @@ def markdown(results) -> str:
             out.append(f"| {r['case']} | {r['nx']} | {r['method']} | {r['wall_s']:.3f} | {r.get('nfev', '')} | "
                        f"{r.get('njev', '')} | {'' if diff is None else f'{diff:.1e}'} | {r['status']} |")
         out.append("")
+    if "exudyn" in results:
+        ref = results["exudyn"]["reference"]
+        out += ["## 30 s Kane-Ryan-Banerjee spin-up: appell against Exudyn", "",
+                f"Reference: Exudyn ANCF cable, {ref['elements']} elements, step {ref['step']} s (converged: the "
+                f"peak changes by {ref['step_change_pct']:.3f} % under step halving, {ref['mesh_change_pct']:.4f} % "
+                f"under mesh doubling), peak tip deflection {ref['peak_v']:.4f} m.", "",
+                "| tool | build / setup s | run s | total s | peak m | max deviation from the reference, % of peak |",
+                "|---|---:|---:|---:|---:|---:|"]
+        for r in results["exudyn"]["rows"]:
+            if "status" in r:
+                out.append(f"| {r['tool']} | | | | | {r['status']} |")
+                continue
+            out.append(f"| {r['tool']} | {r['build_s']:.2f} | {r['run_s']:.3f} | {r['total_s']:.2f} | "
+                       f"{r['peak_v']:.4f} | {r['max_dev_pct_of_peak']:.2f} |")
+        out.append("")
+    if "sweep" in results:
+        out += ["## Sweeps: 1000 Fig. 2 runs (0.5 s each) over payload and modulus", "",
+                "| setting | wall s | runs/s | parallel efficiency | integration s/run | failed |",
+                "|---|---:|---:|---:|---:|---:|"]
+        for r in results["sweep"]["rows"]:
+            out.append(f"| {r['setting']} | {r['wall_s']:.1f} | {r['runs_per_s']:.2f} | "
+                       f"{r['parallel_efficiency']:.2f} | {r['integration_s_per_run']:.4f} | {r['failed']} |")
+        base = results["sweep"]["rows"][0]
+        out += ["", f"Per-run overhead of the sweep on 1 thread: {base['overhead_per_run_pct']:.1f} % of one run's "
+                "integration.", "", "| runs streamed to Zarr | peak RSS MB | the outputs in memory would be MB |",
+                "|---:|---:|---:|"]
+        for r in results["sweep"]["memory"]:
+            out.append(f"| {r['runs']} | {r['peak_rss_MB']:.0f} | {r['in_memory_MB_if_not_streamed']:.1f} |")
+        out.append("")
     return "\n".join(out)
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--parts", nargs="+", default=["jacobian", "explicit", "stiff"],
-                    choices=["jacobian", "explicit", "stiff"])
+    ap.add_argument("--parts", nargs="+", default=["jacobian", "explicit", "stiff", "exudyn", "sweep"],
+                    choices=["jacobian", "explicit", "stiff", "exudyn", "sweep"])
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
     ap.add_argument("--cache", help="build cache (default: a fresh temporary one, so build times are real)")
     args = ap.parse_args(argv)

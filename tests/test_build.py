@@ -299,9 +299,9 @@ def _model_in_child(cache_root, barrier, queue):
 
 
 def test_concurrent_builders_of_a_new_model_derive_it_once(cache):
-    results = _race(_model_in_child, 3, cache)
+    results = _race(_model_in_child, 4, cache)
     assert len({r[0] for r in results}) == 1
-    assert sorted(r[1] for r in results) == [0, 0, 1]  # one derived; the others waited and loaded its build
+    assert sorted(r[1] for r in results) == [0, 0, 0, 1]  # one derived; the others waited and loaded its build
 
 
 def test_a_cache_path_that_is_a_file_is_a_clear_error(tmp_path, monkeypatch):
@@ -354,3 +354,33 @@ def test_a_build_killed_midway_leaves_nothing_that_stops_the_next(cache, tmp_pat
     mod = compile_adder("adder_killed_build", adder_sources("adder_killed_build"))  # the lock died with it
     assert mod.add(1.0, 2.0) == 3.0
     assert leftovers(cache) == []  # the dead build's temporary directory was cleared
+
+
+def test_an_entry_without_its_marker_is_rebuilt_in_a_new_process(cache, tmp_path):
+    """A build interrupted between writing the library and its ``complete`` marker is built again."""
+    sources = adder_sources("adder_marker")
+    first = compile_adder("adder_marker", sources)
+    (first.directory / build._COMPLETE).unlink()
+    code = ("import json, ctypes; from appell import extensions as b;"
+            f"d = b.compile_library('adder_marker', json.loads({json.dumps(json.dumps(sources))}));"
+            "lib = ctypes.CDLL(str(d / ('adder_marker' + b.LIBRARY_SUFFIX)));"
+            "lib.adder_add.restype = ctypes.c_double; lib.adder_add.argtypes = [ctypes.c_double] * 2;"
+            "print(lib.adder_add(1.0, 2.0), d)")
+    out = run_python(code, cache, cwd=tmp_path).split()
+    assert out[0] == "3.0" and Path(out[1]) == first.directory
+    assert (first.directory / build._COMPLETE).exists()
+
+
+def test_a_read_only_cache_serves_built_models_and_refuses_new_ones_clearly(cache, monkeypatch):
+    """Root ignores permission bits, so the read-only cache is injected at os.access."""
+    import appell
+
+    spec = {"name": "ro_cache", "link": [{"name": "a", "joint": "R", "body": {"mass": 1.0, "com": [0.1, 0, 0]}}]}
+    built = appell.build(spec)
+    real = os.access
+    monkeypatch.setattr(build.os, "access", lambda p, mode: False if Path(p) == Path(cache) else real(p, mode))
+    again = appell.build(spec)  # built before: loads without writing
+    assert again.module_file == built.module_file
+    new = dict(spec, name="ro_cache_new", link=[dict(spec["link"][0], joint="P")])
+    with pytest.raises(BuildError, match="is not writable; point APPELL_CACHE at a directory you can write"):
+        appell.build(new)

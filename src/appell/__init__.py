@@ -10,7 +10,7 @@ Loading and running a model that is already built does not import sympy.
 
 __version__ = "0.1.0"
 
-from .errors import AppellError, BuildError, IntegrationError, SpecError  # noqa: E402
+from .errors import AppellError, BuildError, IntegrationError, NameNotFound, SpecError  # noqa: E402
 from .limits import MotionLimitError  # noqa: E402
 from .models import Model, build  # noqa: E402
 from .profiles import Constant, Cycloidal, FromCallable, Quintic, Sine, Table  # noqa: E402
@@ -23,7 +23,7 @@ from .spec import (  # noqa: E402
 )
 
 __all__ = [
-    "AppellError", "BuildError", "SpecError", "IntegrationError", "MotionLimitError", "Model", "build", "simulate", "Result",
+    "AppellError", "BuildError", "SpecError", "IntegrationError", "NameNotFound", "MotionLimitError", "Model", "build", "simulate", "Result",
     "sweep", "grid",
     "Spec", "Link", "Coordinate", "Offset", "Body", "Material", "Section", "Payload",
     "Transmission", "Backlash", "Friction", "Controller", "TipLoad",

@@ -806,6 +806,38 @@ cdef class Drive:
             self.o_count = nsteps + 1
         return 0
 
+    cdef int _first_step(self, double t0, double t1, const double *y, const double *f0, double *f1, double *tmp,
+                         const double *at, Py_ssize_t n, double rtol, double max_step, int order,
+                         double *h_abs) noexcept nogil:
+        """scipy's ``select_initial_step`` for an error estimator of ``order``: the first step into ``h_abs``
+        (``f0`` the derivative at ``y``; ``f1`` and ``tmp`` scratch); 0 or a status code."""
+        cdef Py_ssize_t i
+        cdef double d0 = 0.0, d1 = 0.0, d2 = 0.0, h0, h1, sc
+        cdef int rc
+        for i in range(n):
+            sc = at[i] + fabs(y[i]) * rtol
+            d0 += (y[i] / sc) ** 2
+            d1 += (f0[i] / sc) ** 2
+        d0 = sqrt(d0 / n)
+        d1 = sqrt(d1 / n)
+        h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
+        h0 = min(h0, fabs(t1 - t0))
+        for i in range(n):
+            tmp[i] = y[i] + h0 * f0[i]
+        rc = self._deriv_c(t0 + h0, tmp, f1)
+        if rc:
+            return rc
+        for i in range(n):
+            sc = at[i] + fabs(y[i]) * rtol
+            d2 += ((f1[i] - f0[i]) / sc) ** 2
+        d2 = sqrt(d2 / n) / h0
+        if d1 <= 1e-15 and d2 <= 1e-15:
+            h1 = max(1e-6, h0 * 1e-3)
+        else:
+            h1 = pow(0.01 / max(d1, d2), 1.0 / (order + 1))
+        h_abs[0] = min(100 * h0, h1, fabs(t1 - t0), max_step)
+        return 0
+
     def dopri5(self, double t0, double t1, s0, double rtol, atol, t_eval, double max_step=INFINITY,
                double first_step=0.0, long max_steps=0, progress=None, double progress_every=0.25):
         """Dormand–Prince 5(4) with adaptive steps and its quartic dense output, in C (without the GIL,
@@ -835,7 +867,7 @@ cdef class Drive:
         """The Dormand–Prince loop; ``K`` holds the 7 stages, then ``y_new`` and a scratch row. Counts in
         ``o_count``, ``o_steps``, ``o_rejected``; returns 0 or a status code."""
         cdef Py_ssize_t n = y.shape[0], i, k, st, m = te.shape[0], j = 0
-        cdef double t = t0, t_new, h, h_abs, min_step, err, sc, d0, d1, d2, h0, h1, xx, factor
+        cdef double t = t0, t_new, h, h_abs, min_step, err, sc, xx, factor
         cdef double px, px2, px3, px4, last = _now()
         cdef bint accepted, rejected
         cdef int rc
@@ -856,32 +888,10 @@ cdef class Drive:
             return rc
         if first_step > 0:
             h_abs = first_step
-        else:  # scipy.integrate._ivp.common.select_initial_step, order 4
-            d0 = 0.0
-            d1 = 0.0
-            for i in range(n):
-                sc = at[i] + fabs(y[i]) * rtol
-                d0 += (y[i] / sc) ** 2
-                d1 += (K[0, i] / sc) ** 2
-            d0 = sqrt(d0 / n)
-            d1 = sqrt(d1 / n)
-            h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
-            h0 = min(h0, fabs(t1 - t0))
-            for i in range(n):
-                tmp[i] = y[i] + h0 * K[0, i]
-            rc = self._deriv_c(t0 + h0, tmp, &K[1, 0])
+        else:
+            rc = self._first_step(t0, t1, &y[0], &K[0, 0], &K[1, 0], tmp, &at[0], n, rtol, max_step, 4, &h_abs)
             if rc:
                 return rc
-            d2 = 0.0
-            for i in range(n):
-                sc = at[i] + fabs(y[i]) * rtol
-                d2 += ((K[1, i] - K[0, i]) / sc) ** 2
-            d2 = sqrt(d2 / n) / h0
-            if d1 <= 1e-15 and d2 <= 1e-15:
-                h1 = max(1e-6, h0 * 1e-3)
-            else:
-                h1 = pow(0.01 / max(d1, d2), 1.0 / 5.0)
-            h_abs = min(100 * h0, h1, fabs(t1 - t0), max_step)
         while j < m and te[j] <= t0:  # output at the start
             out[j, :] = y
             j += 1
@@ -975,7 +985,7 @@ cdef class Drive:
         Jacobian. Returns ``(t_eval, s, stats)`` with ``steps``, ``rejected``, ``njev``, ``nlu``."""
         cdef Py_ssize_t n = 2 * self.nq + self.nz, i, j, k, m, je = 0
         cdef double t = t0, t_new, h, h_abs, h_abs_start, h_abs_old = -1.0, err_old = -1.0, err_norm = 0.0
-        cdef double min_step, newton_tol, safety, factor, rate, xx, sc, d0, d1, d2, h0, h1, px
+        cdef double min_step, newton_tol, safety, factor, rate, xx, px
         cdef double t_prev = t0, h_prev = 1.0, dnorm
         cdef double ch[3]
         cdef bint converged, accepted, rejected, current_jac, lu_ok = False, have_sol = False, recompute
@@ -1011,30 +1021,10 @@ cdef class Drive:
             self._deriv(t, &y[0], &f[0])
             if first_step > 0:
                 h_abs = first_step
-            else:  # scipy.integrate._ivp.common.select_initial_step, error order 3
-                d0 = 0.0
-                d1 = 0.0
-                for i in range(n):
-                    sc = at[i] + fabs(y[i]) * rtol
-                    d0 += (y[i] / sc) ** 2
-                    d1 += (f[i] / sc) ** 2
-                d0 = sqrt(d0 / n)
-                d1 = sqrt(d1 / n)
-                h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
-                h0 = min(h0, fabs(t1 - t0))
-                for i in range(n):
-                    tmp[i] = y[i] + h0 * f[i]
-                self._deriv(t0 + h0, &tmp[0], &fn[0])
-                d2 = 0.0
-                for i in range(n):
-                    sc = at[i] + fabs(y[i]) * rtol
-                    d2 += ((fn[i] - f[i]) / sc) ** 2
-                d2 = sqrt(d2 / n) / h0
-                if d1 <= 1e-15 and d2 <= 1e-15:
-                    h1 = max(1e-6, h0 * 1e-3)
-                else:
-                    h1 = pow(0.01 / max(d1, d2), 1.0 / 4.0)
-                h_abs = min(100 * h0, h1, fabs(t1 - t0), max_step)
+            else:
+                rc = self._first_step(t0, t1, &y[0], &f[0], &fn[0], &tmp[0], &at[0], n, rtol, max_step, 3, &h_abs)
+                if rc:
+                    self._raise(rc)
             self._jacobian(t, &y[0], &J[0, 0])
             current_jac = True
             while je < m and te[je] <= t0:

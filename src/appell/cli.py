@@ -224,7 +224,7 @@ def cmd_sweep(args) -> int:
     failed = int(np.sum(status != "ok"))
     print(f"{model.name}: {n} runs, {n - failed} ok, {failed} failed; wrote {out}")
     for name in ds.data_vars:
-        if name in ("status", "message"):
+        if name in ("status", "message", "seconds", "nfev"):
             continue
         peak = np.abs(ds[name]).max(dim=[d for d in ds[name].dims if d != "run"]).values
         print(f"  {name:<20} peak |value| over the runs: min {np.nanmin(peak):.6g}  max {np.nanmax(peak):.6g}")
@@ -266,13 +266,16 @@ def parser() -> argparse.ArgumentParser:
 
     with_spec("build", "derive, emit and compile (cached)").set_defaults(fn=cmd_build)
     with_spec("info", "coordinates, parameters, op counts, cache path").set_defaults(fn=cmd_info)
+    def run_options(p, method_help, samples_help):
+        p.add_argument("--t-end", type=float, help="end time in s (default: the spec's [simulate] t_end)")
+        p.add_argument("--method", help=method_help)
+        p.add_argument("--rtol", type=float)
+        p.add_argument("--atol", type=float)
+        p.add_argument("--dt", type=float, help="RK4 step in s")
+        p.add_argument("--samples", type=int, help=samples_help)
+
     p = with_spec("simulate", "simulate and write CSV and a PNG of coordinates and tip paths")
-    p.add_argument("--t-end", type=float, help="end time in s (default: the spec's [simulate] t_end)")
-    p.add_argument("--method", help="solve_ivp method or RK4")
-    p.add_argument("--rtol", type=float)
-    p.add_argument("--atol", type=float)
-    p.add_argument("--dt", type=float, help="RK4 step in s")
-    p.add_argument("--samples", type=int, help="output samples")
+    run_options(p, "rk4, dopri5, radau5 (in C) or a solve_ivp method (default: the spec's)", "output samples")
     p.add_argument("--out", default="out", help="output directory (default ./out)")
     p.add_argument("--force", action="store_true", help="overwrite results already in --out")
     p.set_defaults(fn=cmd_simulate)
@@ -295,12 +298,7 @@ def parser() -> argparse.ArgumentParser:
                    help="a parameter and its values: N values from A to B, or a list (full factorial)")
     p.add_argument("--output", action="append", metavar="NAME",
                    help="a state, prescribed coordinate, point or deflection (default: free coordinates, deflections)")
-    p.add_argument("--t-end", type=float, help="end time in s (default: the spec's [simulate] t_end)")
-    p.add_argument("--method", help="dopri5 (default), rk4, radau5 or a solve_ivp method")
-    p.add_argument("--rtol", type=float)
-    p.add_argument("--atol", type=float)
-    p.add_argument("--dt", type=float, help="RK4 step in s")
-    p.add_argument("--samples", type=int, help="output samples per run")
+    run_options(p, "dopri5 (default), rk4, radau5 or a solve_ivp method", "output samples per run")
     p.add_argument("--out", default="sweep.zarr", help="Zarr store (default ./sweep.zarr)")
     p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
     p.set_defaults(fn=cmd_sweep)

@@ -59,3 +59,11 @@ class IntegrationError(AppellError, FloatingPointError):
     def __init__(self, message: str, result=None, t: float | None = None):
         super().__init__(message)
         self.result, self.t = result, t
+
+
+class NameNotFound(AppellError, KeyError):
+    """A name (parameter, coordinate, output) that the model does not have; the message lists where the
+    right names are. Also a ``KeyError``."""
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0]) if self.args else ""

@@ -67,16 +67,23 @@ _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 LIBRARY_SUFFIX = ".so"
 
 
-def cache_dir() -> Path:
+def cache_dir(writable: bool = True) -> Path:
     """Directory that holds built models: ``$APPELL_CACHE`` or ``~/.cache/appell``.
 
-    Created on demand; returned as an absolute path so later changes of the
-    current directory do not move it.
+    Created on demand and checked to be writable (``writable=False``: only
+    looked up, for loading what is built, so a read-only cache of built models
+    serves); returned as an absolute path so later changes of the current
+    directory do not move it.
     """
     env = os.environ.get("APPELL_CACHE")
     path = Path(env) if env else Path.home() / ".cache" / "appell"
     path = path.expanduser().absolute()
     origin = "$APPELL_CACHE" if env else "the default cache (~/.cache/appell; set APPELL_CACHE to move it)"
+    if not writable:
+        if path.exists() and not path.is_dir():
+            raise BuildError(f"the model cache {path} ({origin}) is a file, not a directory; point APPELL_CACHE "
+                             "at a directory (it is created if missing)")
+        return path
     try:
         path.mkdir(parents=True, exist_ok=True)
     except FileExistsError:

@@ -21,7 +21,7 @@ import numpy as np
 
 from . import __version__
 from .extensions import cache_dir, compile_module, load_built, load_preset, waiting_lock
-from .errors import AppellError, SpecError
+from .errors import AppellError, NameNotFound, SpecError
 from .layout import PART_KIND, Layout, default_params
 from .profiles import Constant, as_profile
 from .shapes import is_shape_param, shape_param_value
@@ -76,8 +76,8 @@ def _as_spec(spec):
     return spec.validate()
 
 
-def _index_path(name: str, mid: str) -> Path:
-    return cache_dir() / "index" / f"{name}-{mid[:16]}.json"
+def _index_path(name: str, mid: str, writable: bool = False) -> Path:
+    return cache_dir(writable) / "index" / f"{name}-{mid[:16]}.json"
 
 
 def _load_indexed(name: str, mid: str, progress=None, jobs=None):
@@ -158,7 +158,7 @@ def _derive_and_compile(spec, formulation, name, mid, progress, jobs, jacobian=F
     """Derive, emit and compile under a lock keyed by the model id, so processes that build the
     same new model at once derive it once: the others wait, then load what the first built."""
     say = progress or (lambda message: None)
-    index = _index_path(name, mid)
+    index = _index_path(name, mid, writable=True)
     index.parent.mkdir(parents=True, exist_ok=True)
     with waiting_lock(index.with_suffix(".lock"), say, f"waiting for another process deriving {name} ..."):
         module = _load_indexed(name, mid)
@@ -305,7 +305,7 @@ class Model:
         if isinstance(p, dict):
             unknown = sorted(set(p) - set(self.param_names))
             if unknown:
-                raise KeyError(f"unknown parameter(s) {unknown}; the model's parameters are model.param_names")
+                raise NameNotFound(f"p: unknown parameter(s) {unknown}; the model's parameters are model.param_names")
             out = self._p.copy()
             for k, v in p.items():
                 try:
@@ -322,7 +322,7 @@ class Model:
             raise SpecError(f"p: expected {self._p.size} numbers over model.param_names, got {type(p).__name__}") \
                 from None
         if out.shape != self._p.shape:
-            raise ValueError(f"p: expected {self._p.size} values (model.param_names), got shape {out.shape}")
+            raise SpecError(f"p: expected {self._p.size} values (model.param_names), got shape {out.shape}")
         _check_params(self.param_names, out, *self._bounds)
         return out
 
@@ -342,7 +342,7 @@ class Model:
         if isinstance(u, dict):
             unknown = sorted(set(u) - set(self.q_names))
             if unknown:
-                raise KeyError(f"u: unknown coordinate(s) {unknown}; inputs act on model.q_names")
+                raise NameNotFound(f"u: unknown coordinate(s) {unknown}; inputs act on model.q_names")
             out = np.zeros(len(self.q_names))
             for name, value in u.items():  # by name, a joint's input acts on its motor (as in the spec)
                 out[self.q_names.index(self._input_target(name))] += float(value)
@@ -496,7 +496,7 @@ class Model:
         clone._inputs = list(self._inputs)
         for name, value in inputs.items():
             if name not in self.q_names:
-                raise KeyError(f"inputs: {name!r} is not a free coordinate; free coordinates are {self.q_names}")
+                raise NameNotFound(f"inputs: {name!r} is not a free coordinate; free coordinates are {self.q_names}")
             profile = None if value is None else as_profile(value, f"inputs[{name!r}]")
             clone._inputs[self.q_names.index(self._input_target(name))] = profile
         clone._has_inputs = any(f is not None for f in clone._inputs)

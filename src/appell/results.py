@@ -48,7 +48,9 @@ class Result:
         base, rate = (name[:-4], 1) if name.endswith("_dot") else (name, 0)
         if base in m.prescribed_names:
             return self.prescribed()[:, rate * len(m.prescribed_names) + m.prescribed_names.index(base)]
-        raise KeyError(f"{name!r} is not a result column; known: {', '.join(self.names)}")
+        from .errors import NameNotFound
+
+        raise NameNotFound(f"{name!r} is not a result column; known: {', '.join(self.names)}")
 
     @property
     def q(self):

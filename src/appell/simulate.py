@@ -103,7 +103,7 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
     """
     try:
         t_span = tuple(float(t) for t in t_span)
-    except TypeError:
+    except (TypeError, ValueError):
         raise AppellError(f"t_span: expected (t0, t1), got {t_span!r}") from None
     if len(t_span) != 2 or not np.all(np.isfinite(t_span)) or not t_span[1] > t_span[0]:
         raise AppellError(f"t_span: expected finite (t0, t1) with t1 > t0, got {t_span}")

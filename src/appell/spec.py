@@ -631,6 +631,11 @@ def _read_prescribed(problems: Problems, value: Mapping, path: str) -> Any:
         return INVALID
     if isinstance(kind, str):  # profile keys inline, as in a file
         profile = read_profile_table(problems, value, path, also=("mode",))
+    elif set(value) - {"mode", "profile"}:  # keys of an inline profile beside something that is not its name
+        problems.add(join(path, "profile"), f"expected the name of a profile, got {type(kind).__name__} {kind!r}",
+                     'give profile = "cycloidal" (or "constant", "quintic", "sine", "table") with its keys beside '
+                     "it, or an appell profile object alone")
+        return INVALID
     else:  # a profile object (or anything as_profile takes), from a spec built in Python
         if read_table(problems, value, path, {"mode": _MODE, "profile": Using(lambda *a: OMIT)}) is None:
             return INVALID

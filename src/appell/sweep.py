@@ -144,13 +144,16 @@ def run_rows(model, names, rows, t_span, t_eval, method, options, layout):
         p[index] = row
         try:
             r = simulate(model, t_span, p=p, method=method, t_eval=t_eval, **options)
-            done.append((OK, "", _extract(model, r, layout, len(t_eval))))
+            outputs = _extract(model, r, layout, len(t_eval))
+            outputs.update(seconds=r.stats["seconds"], nfev=r.stats["nfev"])
+            done.append((OK, "", outputs))
         except (FloatingPointError, MotionLimitError, SpecError) as exc:
             # the run's own failure (it diverged, left its collar, or its parameters are out of bounds);
             # any other error is a mistake in the sweep's arguments and stops it
             partial = getattr(exc, "result", None)
-            done.append((FAILED, str(exc), _extract(model, partial if partial is not None else _Empty(), layout,
-                                                    len(t_eval))))
+            outputs = _extract(model, partial if partial is not None else _Empty(), layout, len(t_eval))
+            outputs.update(seconds=np.nan, nfev=-1)
+            done.append((FAILED, str(exc), outputs))
     return done
 
 
@@ -179,8 +182,8 @@ def sweep(model, params, t_span, *, outputs=None, method="dopri5", n_jobs=None, 
     opened lazily. ``progress`` shows a tqdm bar (runs, failures, rate).
 
     The Dataset has dimensions ``run`` and ``time`` (``axis`` for points), one variable per output,
-    the parameter columns as coordinates along ``run``, and ``status`` (``"ok"`` or ``"failed"``)
-    and ``message`` per run.
+    the parameter columns as coordinates along ``run``, and per run ``status`` (``"ok"`` or
+    ``"failed"``), ``message``, ``seconds`` (of the integration) and ``nfev``.
     """
     xr = _need("xarray", "appell.sweep")
     names, values = parameter_table(model, params)
@@ -309,6 +312,7 @@ class _Sink:
         self.started = time.perf_counter()
         self.status = np.empty(nrun, dtype=object)
         self.message = np.empty(nrun, dtype=object)
+        self.scalars = {"seconds": np.full(nrun, np.nan), "nfev": np.full(nrun, -1, dtype=np.int64)}
         if out is None:
             self.data = {n: np.full((nrun, ntime, 3) if k == "pt" else (nrun, ntime), np.nan) for n, k, _ in layout}
         else:
@@ -333,6 +337,8 @@ class _Sink:
             shape = (nrun, ntime, 3) if kind == "pt" else (nrun, ntime)
             chunks = (self.chunk,) + shape[1:]
             data[name] = (self._dims(kind), da.full(shape, np.nan, chunks=chunks))
+        data["seconds"] = ("run", da.full(nrun, np.nan, chunks=self.chunk))
+        data["nfev"] = ("run", da.full(nrun, -1, chunks=self.chunk, dtype=np.int64))
         data["status"] = ("run", da.full(nrun, "", chunks=self.chunk, dtype="<U16"))
         data["message"] = ("run", da.full(nrun, "", chunks=self.chunk, dtype="<U400"))
         ds = self.xr.Dataset(data, coords=self._coords(slice(0, nrun)))
@@ -349,8 +355,8 @@ class _Sink:
         status, message, outputs = result
         if self.out is None:
             self.status[row], self.message[row] = status, message
-            for name, arr in outputs.items():
-                self.data[name][row] = arr
+            for name, value in outputs.items():
+                (self.scalars if name in self.scalars else self.data)[name][row] = value
             return
         c = row // self.chunk
         block = self.pending.setdefault(c, {})
@@ -364,6 +370,8 @@ class _Sink:
         data = {}
         for name, kind, _ in self.layout:
             data[name] = (self._dims(kind), np.stack([r[2][name] for r in rows]))
+        data["seconds"] = ("run", np.array([r[2]["seconds"] for r in rows], dtype=float))
+        data["nfev"] = ("run", np.array([r[2]["nfev"] for r in rows], dtype=np.int64))
         data["status"] = ("run", np.array([r[0] for r in rows], dtype="<U16"))
         data["message"] = ("run", np.array([r[1][:400] for r in rows], dtype="<U400"))
         ds = self.xr.Dataset(data, coords={"run": np.arange(lo, hi)})
@@ -373,6 +381,7 @@ class _Sink:
         if self.out is not None:
             return self.xr.open_zarr(self.out, zarr_format=2)
         data = {name: (self._dims(kind), self.data[name]) for name, kind, _ in self.layout}
+        data.update((name, ("run", values)) for name, values in self.scalars.items())
         data["status"] = ("run", self.status.astype(str))
         data["message"] = ("run", self.message.astype(str))
         ds = self.xr.Dataset(data, coords=self._coords(slice(0, len(self.values))))
