@@ -415,6 +415,15 @@ class Spec:
         return cls.from_dict(data, source=source)
 
     @classmethod
+    def from_urdf(cls, path, overlay=None, base=None, tip=None) -> Spec:
+        """The serial chain of a URDF file from ``base`` to ``tip`` (see :mod:`appell.urdf`); ``overlay``
+        (a dict or TOML file keyed by link name, with ``[[link]]`` keys) adds flexible beams,
+        transmissions, friction and profiles. Joint limits and left-out frames are in ``spec.urdf``."""
+        from .urdf import from_urdf
+
+        return from_urdf(path, overlay, base, tip)
+
+    @classmethod
     def from_dict(cls, d: Mapping, source: str | None = "<dict>") -> Spec:
         """Read and validate a spec from a dict shaped like the TOML file."""
         problems = Problems()

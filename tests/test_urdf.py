@@ -1,0 +1,162 @@
+"""URDF in: real robot descriptions and an odd one of our own against Pinocchio's reading of the same file."""
+
+from __future__ import annotations
+
+import sysconfig
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import appell
+from appell.errors import SpecError
+
+pytest.importorskip("yourdfpy", reason="URDF import needs the urdf extra: pip install 'appell[urdf]'")
+pin = pytest.importorskip("pinocchio")
+ROBOTS = Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
+
+ODD = """<?xml version="1.0"?>
+<robot name="odd-arm">
+  <link name="world"/>
+  <link name="pedestal"><inertial><origin xyz="0 0 0.1"/><mass value="5"/>
+    <inertia ixx="0.1" iyy="0.1" izz="0.05" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="turret"><inertial><origin xyz="0.02 -0.01 0.05" rpy="0.1 0.2 -0.3"/><mass value="2.0"/>
+    <inertia ixx="0.011" iyy="0.012" izz="0.009" ixy="0.001" ixz="-0.0005" iyz="0.0007"/></inertial></link>
+  <link name="bracket"><inertial><origin xyz="0.05 0 0"/><mass value="0.4"/>
+    <inertia ixx="0.0004" iyy="0.0005" izz="0.0006" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="slider"><inertial><origin xyz="0.1 0.02 0" rpy="0 0.4 0"/><mass value="1.2"/>
+    <inertia ixx="0.004" iyy="0.02" izz="0.021" ixy="0.0002" ixz="0" iyz="-0.0001"/></inertial></link>
+  <link name="forearm"><inertial><origin xyz="0.15 0 0.01"/><mass value="0.9"/>
+    <inertia ixx="0.001" iyy="0.008" izz="0.0085" ixy="0" ixz="0.0001" iyz="0"/></inertial></link>
+  <link name="wrist"><inertial><origin xyz="0 0 0.03"/><mass value="0.3"/>
+    <inertia ixx="0.0003" iyy="0.0003" izz="0.0002" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="tool0"/>
+  <joint name="fix_pedestal" type="fixed"><parent link="world"/><child link="pedestal"/>
+    <origin xyz="0.1 -0.2 0.3" rpy="0 0 0.5"/></joint>
+  <joint name="yaw" type="revolute"><parent link="pedestal"/><child link="turret"/>
+    <origin xyz="0 0 0.2" rpy="0.3 -0.2 0.1"/><axis xyz="0.3 -0.5 0.8"/>
+    <limit lower="-2.5" upper="2.5" effort="50" velocity="3"/></joint>
+  <joint name="bracket_fix" type="fixed"><parent link="turret"/><child link="bracket"/>
+    <origin xyz="0.05 0.02 0.1" rpy="0 1.5707963267948966 0"/></joint>
+  <joint name="extend" type="prismatic"><parent link="bracket"/><child link="slider"/>
+    <origin xyz="0.1 0 0" rpy="0.2 0 0"/><axis xyz="0 1 1"/>
+    <limit lower="-0.1" upper="0.3" effort="200" velocity="0.5"/></joint>
+  <joint name="elbow" type="continuous"><parent link="slider"/><child link="forearm"/>
+    <origin xyz="0.2 0 0.05" rpy="-1.5707963267948966 0 0"/><axis xyz="0 0 -1"/></joint>
+  <joint name="roll" type="revolute"><parent link="forearm"/><child link="wrist"/>
+    <origin xyz="0.3 0 0"/><axis xyz="1 0 0"/><limit lower="-3" upper="3" effort="10" velocity="5"/></joint>
+  <joint name="tool_fix" type="fixed"><parent link="wrist"/><child link="tool0"/><origin xyz="0 0 0.06"/></joint>
+</robot>
+"""
+
+
+def pin_q(model, q):
+    """Pinocchio's configuration of angles ``q`` (continuous joints as cos, sin)."""
+    out, k = [], 0
+    for joint in model.joints[1:]:
+        if joint.nq == 2:
+            out += [np.cos(q[k]), np.sin(q[k])]
+        else:
+            out.append(q[k])
+        k += 1
+    return np.array(out)
+
+
+def compare(path, spec, lock=(), samples=4):
+    """Largest relative difference of M, the nonlinear effects and inverse dynamics against Pinocchio."""
+    model = appell.build(spec)
+    pm = pin.buildModelFromUrdf(str(path))
+    if lock:
+        pm = pin.buildReducedModel(pm, [pm.getJointId(n) for n in lock], pin.neutral(pm))
+    pd = pm.createData()
+    rng = np.random.default_rng(3)
+    worst = 0.0
+    for _ in range(samples):
+        q = rng.uniform(-2.0, 2.0, len(model.q_names))
+        v, a = rng.normal(size=len(q)), rng.normal(size=len(q))
+        qp = pin_q(pm, q)
+        M = pin.crba(pm, pd, qp)
+        M = np.triu(M) + np.triu(M, 1).T
+        x = np.concatenate([q, v])
+        pairs = ((model.mass_matrix(0.0, x), M),
+                 (-model.forcing(0.0, x, u=np.zeros(len(q))), pin.nonLinearEffects(pm, pd, qp, v)),
+                 (model.inverse_dynamics(0.0, q, v, a), pin.rnea(pm, pd, qp, v, a)))
+        worst = max(worst, *(np.linalg.norm(ours - ref) / np.linalg.norm(ref) for ours, ref in pairs))
+    return model, worst
+
+
+@pytest.fixture(scope="module")
+def odd(tmp_path_factory):
+    path = tmp_path_factory.mktemp("urdf") / "odd.urdf"
+    path.write_text(ODD)
+    return path
+
+
+def test_ur5_equals_pinocchio():
+    path = ROBOTS / "ur_description" / "urdf" / "ur5_robot.urdf"
+    spec = appell.Spec.from_urdf(path)
+    model, err = compare(path, spec)
+    assert len(model.q_names) == 6 and err < 1e-10, err
+    assert set(spec.urdf["frames"]) >= {"ee_link", "tool0"}  # massless frames, not branches
+    assert spec.urdf["limits"]["shoulder_link.q"][:2] == pytest.approx((-2 * np.pi, 2 * np.pi))
+
+
+def test_panda_arm_to_its_hand_equals_pinocchio_with_the_fingers_locked():
+    path = ROBOTS / "panda_description" / "urdf" / "panda.urdf"
+    spec = appell.Spec.from_urdf(path, tip="panda_hand")
+    model, err = compare(path, spec, lock=("panda_finger_joint1", "panda_finger_joint2"))
+    assert len(model.q_names) == 7 and err < 1e-10, err
+    with pytest.raises(SpecError, match=r"branches at link 'panda_hand'.*give tip="):
+        appell.Spec.from_urdf(path)
+
+
+def test_odd_axes_offsets_prismatic_continuous_and_fixed_joints_equal_pinocchio(odd):
+    spec = appell.Spec.from_urdf(odd)
+    assert [link.joint for link in spec.links] == ["R", "P", "R", "R"]
+    model, err = compare(odd, spec)
+    assert err < 1e-10, err
+    assert spec.urdf["frames"] == ["tool0"] and "slider.eta" in spec.urdf["limits"]
+    # a chain can start further out: base= takes the frames up to there as fixed
+    inner = appell.Spec.from_urdf(odd, base="slider")
+    assert [link.name for link in inner.links] == ["forearm", "wrist"]
+
+
+def test_an_overlay_makes_a_link_flexible_and_energy_is_conserved(odd, tmp_path):
+    overlay = tmp_path / "overlay.toml"
+    overlay.write_text("""
+[forearm]
+beam = "euler-bernoulli"
+modes = 2
+length = 0.3
+front_length = 0.3
+material = { density = 2700.0, youngs_modulus = 7.0e10 }
+section = { area = 2.0e-4, Iy = 6.0e-9, Iz = 2.0e-9 }
+revolute = { mode = "free", initial = 0.4, initial_rate = 1.0 }
+""")
+    spec = appell.Spec.from_urdf(odd, overlay=overlay)
+    forearm = next(link for link in spec.links if link.name == "forearm")
+    assert forearm.beam == "euler-bernoulli" and forearm.body is None
+    model = appell.build(spec)
+    assert "forearm.v1" in model.q_names
+    r = appell.simulate(model, (0.0, 0.3), method="dopri5", rtol=1e-11, atol=1e-13, samples=31)
+    T, V = r.energy()
+    E = T + V
+    assert np.max(np.abs(E - E[0])) < 1e-6 * max(np.max(np.abs(T)), 1e-3)
+
+
+def test_urdf_errors_name_what_to_fix(odd, tmp_path):
+    with pytest.raises(SpecError, match="no such URDF file"):
+        appell.Spec.from_urdf(tmp_path / "none.urdf")
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("just some text, not XML")
+    with pytest.raises(SpecError, match="not a readable URDF"):
+        appell.Spec.from_urdf(bad)
+    bad.write_text("<robot name='x'><link name='a'></robot")  # the parser recovers: a chain with no joint
+    with pytest.raises(SpecError, match="nothing to move"):
+        appell.Spec.from_urdf(bad)
+    with pytest.raises(SpecError, match="'nowhere' is not a link"):
+        appell.Spec.from_urdf(odd, tip="nowhere")
+    with pytest.raises(SpecError, match="not the child link of a movable joint"):
+        appell.Spec.from_urdf(odd, overlay={"pedestal": {"beam": "euler-bernoulli"}})
+    with pytest.raises(SpecError, match="nothing to move"):
+        appell.Spec.from_urdf(odd, base="wrist")
