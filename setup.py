@@ -50,7 +50,10 @@ def cython_extensions():
         # the generic wrapper that opens any model's library and calls it through its table
         Extension("appell._model", sources=["src/appell/_model.pyx"], extra_compile_args=COMPILE_ARGS),
         # profiles, inputs and controllers in C around any model's rhs
-        Extension("appell._drive", sources=["src/appell/_drive.pyx"], extra_compile_args=COMPILE_ARGS),
+        # (the integrators and profiles are appell_runtime.c, which `appell export --c` ships too)
+        Extension("appell._drive", sources=["src/appell/_drive.pyx", "src/appell/runtime/appell_runtime.c"],
+                  include_dirs=["src/appell/runtime"], depends=["src/appell/runtime/appell_runtime.h"],
+                  extra_compile_args=COMPILE_ARGS),
     ]
     for ext in exts:
         ext.include_dirs.append(numpy.get_include())

@@ -38,7 +38,28 @@ ctypedef void (*mass_fn)(double, const double *, const double *, const double *,
 ctypedef int (*jac_fn)(double, const double *, const double *, const double *, const double *, const double *,
                        double *, double *) noexcept nogil
 
-cdef double PI = 3.14159265358979323846
+cdef extern from "appell_runtime.h" nogil:
+    ctypedef int (*appell_deriv_fn)(void *ctx, double t, const double *s, double *s_dot) noexcept nogil
+    ctypedef int (*appell_check_fn)(void *ctx, double t, const double *s) noexcept nogil
+    ctypedef struct appell_system:
+        int n
+        appell_deriv_fn deriv
+        appell_check_fn check
+        appell_check_fn report
+        void *ctx
+    ctypedef struct appell_counts:
+        long outputs, steps, rejected
+        double t_fail, v_fail
+    int APPELL_E_MAXSTEPS, APPELL_E_STEP, APPELL_E_DIVERGED
+    void appell_profile(int kind, const double *data, double t, double *out)
+    int appell_rk4(const appell_system *sys, double t0, double t1, double dt, long nsteps, const double *te,
+                   long m, double *x, double *work, double *out, appell_counts *counts)
+    int appell_dopri5(const appell_system *sys, double t0, double t1, double *y, double rtol, const double *atol,
+                      const double *te, long m, double max_step, double first_step, long max_steps, double *work,
+                      double *out, appell_counts *counts)
+    int appell_first_step(const appell_system *sys, double t0, double t1, const double *y, const double *f0,
+                          double *f1, double *tmp, const double *atol, double rtol, double max_step, int order,
+                          double *h_abs)
 
 DEF LAW_PID = 0
 DEF LAW_COMPUTED_TORQUE = 1
@@ -65,105 +86,11 @@ class TooManySteps(Exception):
     """A run reached its step (or rhs-evaluation) limit: ``args = (steps or evaluations, t)``."""
 
 
-cdef void _tableau(double A[6][5], double B[6], double C[6], double E[7], double P[7][4]) noexcept nogil:
-    """Dormand–Prince 5(4): the coefficients of scipy's RK45, dense output with Shampine's c_6."""
-    cdef int i, j
-    for i in range(6):
-        for j in range(5):
-            A[i][j] = 0.0
-    C[0] = 0.0; C[1] = 1.0 / 5.0; C[2] = 3.0 / 10.0; C[3] = 4.0 / 5.0; C[4] = 8.0 / 9.0; C[5] = 1.0
-    A[1][0] = 1.0 / 5.0
-    A[2][0] = 3.0 / 40.0; A[2][1] = 9.0 / 40.0
-    A[3][0] = 44.0 / 45.0; A[3][1] = -56.0 / 15.0; A[3][2] = 32.0 / 9.0
-    A[4][0] = 19372.0 / 6561.0; A[4][1] = -25360.0 / 2187.0; A[4][2] = 64448.0 / 6561.0; A[4][3] = -212.0 / 729.0
-    A[5][0] = 9017.0 / 3168.0; A[5][1] = -355.0 / 33.0; A[5][2] = 46732.0 / 5247.0; A[5][3] = 49.0 / 176.0
-    A[5][4] = -5103.0 / 18656.0
-    B[0] = 35.0 / 384.0; B[1] = 0.0; B[2] = 500.0 / 1113.0; B[3] = 125.0 / 192.0; B[4] = -2187.0 / 6784.0
-    B[5] = 11.0 / 84.0
-    E[0] = -71.0 / 57600.0; E[1] = 0.0; E[2] = 71.0 / 16695.0; E[3] = -71.0 / 1920.0; E[4] = 17253.0 / 339200.0
-    E[5] = -22.0 / 525.0; E[6] = 1.0 / 40.0
-    P[0][0] = 1.0; P[0][1] = -8048581381.0 / 2820520608.0; P[0][2] = 8663915743.0 / 2820520608.0
-    P[0][3] = -12715105075.0 / 11282082432.0
-    P[1][0] = 0.0; P[1][1] = 0.0; P[1][2] = 0.0; P[1][3] = 0.0
-    P[2][0] = 0.0; P[2][1] = 131558114200.0 / 32700410799.0; P[2][2] = -68118460800.0 / 10900136933.0
-    P[2][3] = 87487479700.0 / 32700410799.0
-    P[3][0] = 0.0; P[3][1] = -1754552775.0 / 470086768.0; P[3][2] = 14199869525.0 / 1410260304.0
-    P[3][3] = -10690763975.0 / 1880347072.0
-    P[4][0] = 0.0; P[4][1] = 127303824393.0 / 49829197408.0; P[4][2] = -318862633887.0 / 49829197408.0
-    P[4][3] = 701980252875.0 / 199316789632.0
-    P[5][0] = 0.0; P[5][1] = -282668133.0 / 205662961.0; P[5][2] = 2019193451.0 / 616988883.0
-    P[5][3] = -1453857185.0 / 822651844.0
-    P[6][0] = 0.0; P[6][1] = 40617522.0 / 29380423.0; P[6][2] = -110615467.0 / 29380423.0
-    P[6][3] = 69997945.0 / 29380423.0
-
-
-cdef void _eval(int kind, const double *c, double t, double *out) noexcept nogil:
-    """Value, first and second derivative of one profile at ``t`` into ``out[0..2]``."""
-    cdef double T, w, s, co, rate, x, amp
-    cdef int n, lo, hi, mid, i
-    out[0] = 0.0
-    out[1] = 0.0
-    out[2] = 0.0
-    if kind == 1:
-        out[0] = c[0]
-    elif kind == 2 or kind == 3:
-        T = c[2]
-        if t <= 0.0:
-            out[0] = c[0]
-        elif t >= T:
-            out[0] = c[0] + c[1]
-        elif kind == 2:
-            w = 2.0 * PI / T
-            s = sin(w * t)
-            co = cos(w * t)
-            rate = c[1] / T
-            out[0] = c[0] + rate * (t - s / w)
-            out[1] = rate * (1.0 - co)
-            out[2] = rate * w * s
-        else:
-            x = t / T
-            out[0] = c[0] + c[1] * x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
-            out[1] = c[1] * 30.0 * x * x * (1.0 - x) * (1.0 - x) / T
-            out[2] = c[1] * 60.0 * x * (1.0 - x) * (1.0 - 2.0 * x) / (T * T)
-    elif kind == 4:
-        w = 2.0 * PI * c[1]
-        amp = c[0]
-        s = sin(w * t + c[2])
-        co = cos(w * t + c[2])
-        out[0] = c[3] + amp * s
-        out[1] = amp * w * co
-        out[2] = -amp * w * w * s
-    elif kind == 5:
-        n = <int>c[0]
-        # breakpoints c[1 .. n+1], coefficients c0 at c[n+2], c1 at c[2n+2], ...
-        if t < c[1]:
-            out[0] = c[4 * n + 2]
-            return
-        if t > c[n + 1]:
-            i = n - 1
-            x = c[n + 1] - c[1 + i]
-            out[0] = ((c[n + 2 + i] * x + c[2 * n + 2 + i]) * x + c[3 * n + 2 + i]) * x + c[4 * n + 2 + i]
-            return
-        lo = 0
-        hi = n - 1
-        while lo < hi:
-            mid = (lo + hi + 1) // 2
-            if c[1 + mid] <= t:
-                lo = mid
-            else:
-                hi = mid - 1
-        i = lo
-        x = t - c[1 + i]
-        out[0] = ((c[n + 2 + i] * x + c[2 * n + 2 + i]) * x + c[3 * n + 2 + i]) * x + c[4 * n + 2 + i]
-        out[1] = (3.0 * c[n + 2 + i] * x + 2.0 * c[2 * n + 2 + i]) * x + c[3 * n + 2 + i]
-        out[2] = 6.0 * c[n + 2 + i] * x + 2.0 * c[2 * n + 2 + i]
-
-
 def evaluate(int kind, data, double t):
     """One packed profile at ``t``: ``(value, rate, acceleration)`` (for tests)."""
     cdef double[::1] d = np.ascontiguousarray(np.append(np.asarray(data, dtype=float), np.zeros(4)))
     cdef double out[3]
-    _eval(kind, &d[0], t, out)  # padded: a profile given too few values reads zeros, never past the end
+    appell_profile(kind, &d[0], t, out)  # padded: a profile given too few values reads zeros, never past the end
     return out[0], out[1], out[2]
 
 
@@ -256,6 +183,18 @@ cdef void _solve_complex(Py_ssize_t n, double complex[:, ::1] A, int[::1] piv, d
     _zgetrs(&trans, &m, &one, &A[0, 0], &m, &piv[0], &b[0], &m, &info)
 
 
+cdef int _sys_deriv(void *ctx, double t, const double *s, double *o) noexcept nogil:
+    return (<Drive>ctx)._deriv_c(t, <double *>s, o)
+
+
+cdef int _sys_check(void *ctx, double t, const double *s) noexcept nogil:
+    return (<Drive>ctx)._limits_c(t, s)
+
+
+cdef int _sys_report(void *ctx, double t, const double *s) noexcept nogil:
+    return (<Drive>ctx)._report(t)
+
+
 cdef class Drive:
     """``drive(t, s) -> s_dot`` for an integrator, ``s = [x, z]`` (see the module docstring).
 
@@ -298,9 +237,7 @@ cdef class Drive:
     # the C integrators' progress callback and counts
     cdef bint has_progress
     cdef object progress
-    cdef double progress_every
-    cdef Py_ssize_t o_count
-    cdef long o_steps, o_rejected
+    cdef double progress_every, last_report
 
     def __init__(self, capsules, int nq, int npr, p, kind, offset, data, list callables,
                  law, measure, act, zslot, kp, ki, kd, joint_of_motor, rigid_zero, ct_motor):
@@ -393,7 +330,7 @@ cdef class Drive:
         if kd == 6:  # no Python objects of its own here: that would take the GIL on every call
             with gil:
                 return self._call_profile(k, t, out)
-        _eval(kd, &self.data[self.offset[k]], t, out)
+        appell_profile(kd, &self.data[self.offset[k]], t, out)
         return 0
 
     cdef int _call_profile(self, int k, double t, double *out) noexcept:
@@ -673,10 +610,10 @@ cdef class Drive:
         return out
 
     # -- integrators in C ---------------------------------------------------------
-    cdef int _report(self, double t, double *last) noexcept nogil:
+    cdef int _report(self, double t) noexcept nogil:
         """The progress callback with the simulated time, at most every ``progress_every`` seconds."""
-        if self.has_progress and _now() - last[0] >= self.progress_every:
-            last[0] = _now()
+        if self.has_progress and _now() - self.last_report >= self.progress_every:
+            self.last_report = _now()
             with gil:
                 return self._call_progress(t)
         return 0
@@ -688,6 +625,24 @@ cdef class Drive:
             self.pyexc = exc
             return E_PYTHON
         return 0
+
+    cdef appell_system _system(self) noexcept:
+        """This drive as a system of the C integrators (appell_runtime.c)."""
+        cdef appell_system sys
+        sys.n = 2 * self.nq + self.nz
+        sys.deriv = _sys_deriv
+        sys.check = _sys_check
+        sys.report = _sys_report
+        sys.ctx = <void *>self
+        return sys
+
+    cdef int _counted(self, int rc, appell_counts *c) noexcept:
+        """A C integrator's status, with what its counts say kept for the message (see _raise)."""
+        if rc == APPELL_E_MAXSTEPS:
+            return self._fail(E_MAXSTEPS, <int>c.v_fail, c.t_fail, 0.0)
+        if rc == APPELL_E_STEP or rc == APPELL_E_DIVERGED:
+            return self._fail(rc, 0, c.t_fail, c.v_fail)
+        return rc
 
     def _finish(self, int rc, te, result, Py_ssize_t keep):
         """``(t, s)`` of a C integration up to output ``keep``: returned when a watched slide left its
@@ -703,19 +658,22 @@ cdef class Drive:
     def _start(self, str method, progress, double progress_every):
         self.err_method, self.left_which = method, -1
         self.has_progress, self.progress, self.progress_every = progress is not None, progress, progress_every
+        self.last_report = _now()
 
     def rk4(self, double t0, double t1, s0, double dt, t_eval=None, progress=None, double progress_every=0.25):
         """Classical Runge–Kutta of order 4 with fixed step ``dt``, the last step shortened to end at
-        ``t1``, in C (without the GIL, unless a profile is a Python function). Returns ``(t, s)``: at
-        every step, or at ``t_eval`` (ascending, within ``[t0, t1]``) by cubic Hermite interpolation
-        of the steps. ``nfev`` counts the calls."""
-        cdef Py_ssize_t n = 2 * self.nq + self.nz, m
+        ``t1``, in C (``appell_rk4``, without the GIL unless a profile is a Python function). Returns
+        ``(t, s)``: at every step, or at ``t_eval`` (ascending, within ``[t0, t1]``) by cubic Hermite
+        interpolation of the steps. ``nfev`` counts the calls."""
+        cdef Py_ssize_t n = 2 * self.nq + self.nz
         cdef long nsteps = max(<long>ceil((t1 - t0) / dt - 1e-9), 1)
         cdef int rc
-        if np.shape(s0) != (n,):
-            raise ValueError(f"state: expected {n} values, got shape {np.shape(s0)}")
+        cdef appell_counts c
+        cdef appell_system sys = self._system()
+        if np.shape(s0) != (n,) or n == 0:
+            raise ValueError(f"state: expected {n} values (at least one), got shape {np.shape(s0)}")
         cdef double[::1] x = np.array(s0, dtype=float)
-        cdef double[:, ::1] work = np.empty((8, n))
+        cdef double[:, ::1] work = np.empty((7, n))
         cdef double[::1] te
         cdef bint dense = t_eval is not None
         if dense:
@@ -723,258 +681,43 @@ cdef class Drive:
         else:
             te = np.minimum(t0 + dt * np.arange(nsteps + 1), t1)
             te[nsteps] = t1
-        m = te.shape[0]
-        result = np.empty((m, n))
+        result = np.empty((max(te.shape[0], 1), n))
         cdef double[:, ::1] out = result
+        cdef double dummy = 0.0
+        cdef const double *pte = (&te[0] if te.shape[0] else &dummy) if dense else NULL
         self._start("rk4", progress, progress_every)
         with nogil:
-            rc = self._rk4_c(t0, t1, dt, nsteps, dense, x, work, te, out)
-        return self._finish(rc, te, result, self.o_count)
-
-    cdef int _rk4_c(self, double t0, double t1, double dt, long nsteps, bint dense, double[::1] x,
-                    double[:, ::1] work, double[::1] te, double[:, ::1] out) noexcept nogil:
-        """The RK4 loop; outputs counted in ``o_count``; 0 or a status code."""
-        cdef Py_ssize_t n = x.shape[0], i, m = te.shape[0], j = 0
-        cdef long k
-        cdef int rc
-        cdef double t, tn, h, sx, h00, h10, h01, h11, last = _now()
-        cdef double *k1 = &work[0, 0]
-        cdef double *k2 = &work[1, 0]
-        cdef double *k3 = &work[2, 0]
-        cdef double *k4 = &work[3, 0]
-        cdef double *tmp = &work[4, 0]
-        cdef double *fn = &work[5, 0]
-        cdef double *xn = &work[6, 0]
-        self.o_count = 0
-        rc = self._limits_c(t0, &x[0])
-        if rc:
-            return rc
-        rc = self._deriv_c(t0, &x[0], k1)
-        if rc:
-            return rc
-        for k in range(nsteps):
-            if not dense:
-                out[k, :] = x
-                self.o_count = k + 1
-            t = min(t0 + dt * k, t1)
-            tn = t1 if k == nsteps - 1 else min(t0 + dt * (k + 1), t1)  # the last step ends at t1
-            h = tn - t
-            for i in range(n):
-                tmp[i] = x[i] + h / 2 * k1[i]
-            rc = self._deriv_c(t + h / 2, tmp, k2)
-            if rc:
-                return rc
-            for i in range(n):
-                tmp[i] = x[i] + h / 2 * k2[i]
-            rc = self._deriv_c(t + h / 2, tmp, k3)
-            if rc:
-                return rc
-            for i in range(n):
-                tmp[i] = x[i] + h * k3[i]
-            rc = self._deriv_c(t + h, tmp, k4)
-            if rc:
-                return rc
-            for i in range(n):
-                xn[i] = x[i] + h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i])
-                if not isfinite(xn[i]):
-                    return self._fail(E_DIVERGED, 0, t, dt)
-            rc = self._limits_c(tn, xn)
-            if rc:
-                return rc
-            rc = self._deriv_c(tn, xn, fn)
-            if rc:
-                return rc
-            if dense:
-                while j < m and te[j] <= tn:
-                    sx = (te[j] - t) / h
-                    h00 = (2 * sx - 3) * sx * sx + 1
-                    h10 = ((sx - 2) * sx + 1) * sx
-                    h01 = (3 - 2 * sx) * sx * sx
-                    h11 = (sx - 1) * sx * sx
-                    for i in range(n):
-                        out[j, i] = h00 * x[i] + h10 * h * k1[i] + h01 * xn[i] + h11 * h * fn[i]
-                    j += 1
-                    self.o_count = j
-            for i in range(n):
-                x[i] = xn[i]
-                k1[i] = fn[i]
-            rc = self._report(tn, &last)
-            if rc:
-                return rc
-        if not dense:
-            out[nsteps, :] = x
-            self.o_count = nsteps + 1
-        return 0
-
-    cdef int _first_step(self, double t0, double t1, const double *y, const double *f0, double *f1, double *tmp,
-                         const double *at, Py_ssize_t n, double rtol, double max_step, int order,
-                         double *h_abs) noexcept nogil:
-        """scipy's ``select_initial_step`` for an error estimator of ``order``: the first step into ``h_abs``
-        (``f0`` the derivative at ``y``; ``f1`` and ``tmp`` scratch); 0 or a status code."""
-        cdef Py_ssize_t i
-        cdef double d0 = 0.0, d1 = 0.0, d2 = 0.0, h0, h1, sc
-        cdef int rc
-        for i in range(n):
-            sc = at[i] + fabs(y[i]) * rtol
-            d0 += (y[i] / sc) ** 2
-            d1 += (f0[i] / sc) ** 2
-        d0 = sqrt(d0 / n)
-        d1 = sqrt(d1 / n)
-        h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
-        h0 = min(h0, fabs(t1 - t0))
-        for i in range(n):
-            tmp[i] = y[i] + h0 * f0[i]
-        rc = self._deriv_c(t0 + h0, tmp, f1)
-        if rc:
-            return rc
-        for i in range(n):
-            sc = at[i] + fabs(y[i]) * rtol
-            d2 += ((f1[i] - f0[i]) / sc) ** 2
-        d2 = sqrt(d2 / n) / h0
-        if d1 <= 1e-15 and d2 <= 1e-15:
-            h1 = max(1e-6, h0 * 1e-3)
-        else:
-            h1 = pow(0.01 / max(d1, d2), 1.0 / (order + 1))
-        h_abs[0] = min(100 * h0, h1, fabs(t1 - t0), max_step)
-        return 0
+            rc = appell_rk4(&sys, t0, t1, dt, nsteps, pte, te.shape[0] if dense else 0, &x[0], &work[0, 0],
+                            &out[0, 0], &c)
+        return self._finish(self._counted(rc, &c), te, result[: te.shape[0]], c.outputs)
 
     def dopri5(self, double t0, double t1, s0, double rtol, atol, t_eval, double max_step=INFINITY,
                double first_step=0.0, long max_steps=0, progress=None, double progress_every=0.25):
-        """Dormand–Prince 5(4) with adaptive steps and its quartic dense output, in C (without the GIL,
-        unless a profile is a Python function): the algorithm of scipy's ``RK45`` (same tableau, error
-        norm, step control and first step), so the two agree to round-off. Returns
+        """Dormand–Prince 5(4) with adaptive steps and its quartic dense output, in C (``appell_dopri5``,
+        without the GIL unless a profile is a Python function): the algorithm of scipy's ``RK45`` (same
+        tableau, error norm, step control and first step), so the two agree to round-off. Returns
         ``(t_eval, s, stats)`` with ``steps`` and ``rejected`` in ``stats``."""
         cdef Py_ssize_t n = 2 * self.nq + self.nz
         cdef int rc
+        cdef appell_counts c
+        cdef appell_system sys = self._system()
         if np.shape(s0) != (n,) or n == 0:
             raise ValueError(f"state: expected {n} values (at least one), got shape {np.shape(s0)}")
         cdef double[::1] y = np.array(s0, dtype=float)
         cdef double[::1] at = np.broadcast_to(np.asarray(atol, dtype=float), (n,)).copy()
-        cdef double[:, ::1] K = np.zeros((9, n))
+        cdef double[:, ::1] work = np.zeros((9, n))
         cdef double[::1] te = np.ascontiguousarray(t_eval, dtype=float)
-        result = np.empty((te.shape[0], n))
+        result = np.empty((max(te.shape[0], 1), n))
         cdef double[:, ::1] out = result
+        cdef double dummy = 0.0
+        cdef const double *pte = &te[0] if te.shape[0] else &dummy
         self._start("dopri5", progress, progress_every)
         with nogil:
-            rc = self._dopri5_c(t0, t1, y, rtol, at, te, max_step, first_step, max_steps, K, out)
-        stats = {"steps": self.o_steps, "rejected": self.o_rejected}
-        t, x = self._finish(rc, te, result, self.o_count)
+            rc = appell_dopri5(&sys, t0, t1, &y[0], rtol, &at[0], pte, te.shape[0], max_step, first_step, max_steps,
+                               &work[0, 0], &out[0, 0], &c)
+        stats = {"steps": c.steps, "rejected": c.rejected}
+        t, x = self._finish(self._counted(rc, &c), te, result[: te.shape[0]], c.outputs)
         return t, x, stats
-
-    cdef int _dopri5_c(self, double t0, double t1, double[::1] y, double rtol, double[::1] at, double[::1] te,
-                       double max_step, double first_step, long max_steps, double[:, ::1] K,
-                       double[:, ::1] out) noexcept nogil:
-        """The Dormand–Prince loop; ``K`` holds the 7 stages, then ``y_new`` and a scratch row. Counts in
-        ``o_count``, ``o_steps``, ``o_rejected``; returns 0 or a status code."""
-        cdef Py_ssize_t n = y.shape[0], i, k, st, m = te.shape[0], j = 0
-        cdef double t = t0, t_new, h, h_abs, min_step, err, sc, xx, factor
-        cdef double px, px2, px3, px4, last = _now()
-        cdef bint accepted, rejected
-        cdef int rc
-        cdef double *y_new = &K[7, 0]
-        cdef double *tmp = &K[8, 0]
-        cdef double A[6][5]
-        cdef double B[6]
-        cdef double C[6]
-        cdef double E[7]
-        cdef double P[7][4]
-        _tableau(A, B, C, E, P)
-        self.o_count = self.o_steps = self.o_rejected = 0
-        rc = self._limits_c(t, &y[0])
-        if rc:
-            return rc
-        rc = self._deriv_c(t, &y[0], &K[0, 0])
-        if rc:
-            return rc
-        if first_step > 0:
-            h_abs = first_step
-        else:
-            rc = self._first_step(t0, t1, &y[0], &K[0, 0], &K[1, 0], tmp, &at[0], n, rtol, max_step, 4, &h_abs)
-            if rc:
-                return rc
-        while j < m and te[j] <= t0:  # output at the start
-            out[j, :] = y
-            j += 1
-        self.o_count = j
-        while t < t1:
-            min_step = 10 * fabs(nextafter(t, INFINITY) - t)
-            if h_abs > max_step:
-                h_abs = max_step
-            elif h_abs < min_step:
-                h_abs = min_step
-            accepted = False
-            rejected = False
-            while not accepted:
-                if h_abs < min_step:
-                    return self._fail(E_STEP, 0, t, h_abs)
-                t_new = t + h_abs
-                if t_new > t1:
-                    t_new = t1
-                h = t_new - t
-                h_abs = fabs(h)
-                for st in range(1, 6):
-                    for i in range(n):
-                        xx = 0.0
-                        for k in range(st):
-                            xx += K[k, i] * A[st][k]
-                        tmp[i] = y[i] + xx * h
-                    rc = self._deriv_c(t + C[st] * h, tmp, &K[st, 0])
-                    if rc:
-                        return rc
-                for i in range(n):
-                    xx = 0.0
-                    for k in range(6):
-                        xx += K[k, i] * B[k]
-                    y_new[i] = y[i] + h * xx
-                rc = self._deriv_c(t + h, y_new, &K[6, 0])
-                if rc:
-                    return rc
-                err = 0.0
-                for i in range(n):
-                    xx = 0.0
-                    for k in range(7):
-                        xx += K[k, i] * E[k]
-                    sc = at[i] + max(fabs(y[i]), fabs(y_new[i])) * rtol
-                    err += (xx * h / sc) ** 2
-                err = sqrt(err / n) if n else 0.0
-                if err < 1:
-                    factor = 10.0 if err == 0 else min(10.0, 0.9 * pow(err, -0.2))
-                    if rejected:
-                        factor = min(1.0, factor)
-                    h_abs *= factor
-                    accepted = True
-                else:
-                    if not isfinite(err):
-                        return self._fail(E_DIVERGED, 0, t, 0.0)
-                    h_abs *= max(0.2, 0.9 * pow(err, -0.2))
-                    rejected = True
-                    self.o_rejected += 1
-            self.o_steps += 1
-            if max_steps and self.o_steps >= max_steps and t_new < t1:
-                return self._fail(E_MAXSTEPS, self.o_steps, t_new, 0.0)
-            rc = self._limits_c(t_new, y_new)
-            if rc:
-                return rc
-            while j < m and te[j] <= t_new:  # the dense output of this step
-                px = (te[j] - t) / h
-                px2 = px * px
-                px3 = px2 * px
-                px4 = px3 * px
-                for i in range(n):
-                    xx = 0.0
-                    for k in range(7):
-                        xx += K[k, i] * (P[k][0] * px + P[k][1] * px2 + P[k][2] * px3 + P[k][3] * px4)
-                    out[j, i] = y[i] + h * xx
-                j += 1
-            self.o_count = j
-            t = t_new
-            for i in range(n):
-                y[i] = y_new[i]
-                K[0, i] = K[6, i]
-            rc = self._report(t, &last)
-            if rc:
-                return rc
-        return 0
 
     def radau5(self, double t0, double t1, s0, double rtol, atol, t_eval, double max_step=INFINITY,
                double first_step=0.0, long max_steps=0, progress=None, double progress_every=0.25):
@@ -1012,17 +755,19 @@ cdef class Drive:
         cdef double complex mu_c
         cdef double mu_r
         cdef double dW_old
-        cdef double last_report = _now()
+        cdef appell_system sys = self._system()
+        cdef int rc
         newton_tol = max(10 * 2.220446049250313e-16 / rtol, min(0.03, sqrt(rtol)))
         failure = None
         self.left_which = -1
+        self.last_report = _now()
         try:
             self._check_limits(t, &y[0])
             self._deriv(t, &y[0], &f[0])
             if first_step > 0:
                 h_abs = first_step
             else:
-                rc = self._first_step(t0, t1, &y[0], &f[0], &fn[0], &tmp[0], &at[0], n, rtol, max_step, 3, &h_abs)
+                rc = appell_first_step(&sys, t0, t1, &y[0], &f[0], &fn[0], &tmp[0], &at[0], rtol, max_step, 3, &h_abs)
                 if rc:
                     self._raise(rc)
             self._jacobian(t, &y[0], &J[0, 0])
@@ -1204,8 +949,8 @@ cdef class Drive:
                 t = t_new
                 y[:] = y_new
                 f[:] = fn
-                if progress is not None and _now() - last_report >= progress_every:
-                    last_report = _now()
+                if progress is not None and _now() - self.last_report >= progress_every:
+                    self.last_report = _now()
                     progress(t)
         except LeftCollar:
             return np.asarray(te)[:je].copy(), result[:je], {"steps": steps, "rejected": nrejected,

@@ -1,0 +1,62 @@
+/* appell_runtime.h -- the integrators and profiles of appell, in plain C99.
+ *
+ * One implementation serves two callers: appell's Python drive (appell._drive, which supplies the
+ * right-hand side with its controllers and Python profiles) and the standalone C library that
+ * `appell export --c` writes (appell_driver.c). The integrators step any system given as callbacks;
+ * they allocate nothing and return 0 or one of the status codes below.
+ */
+#ifndef APPELL_RUNTIME_H
+#define APPELL_RUNTIME_H
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* status codes; the callbacks may return their own (any other nonzero value is passed through) */
+#define APPELL_E_MAXSTEPS 8  /* more steps than max_steps (counts.steps) */
+#define APPELL_E_STEP 10     /* the step size fell below its floor */
+#define APPELL_E_DIVERGED 11 /* the state or the error estimate became NaN or infinite */
+
+/* s_dot = f(t, s); returns 0 or a status code */
+typedef int (*appell_deriv_fn)(void *ctx, double t, const double *s, double *s_dot);
+/* after every accepted step (and at the start): 0, or a status code that ends the run there */
+typedef int (*appell_check_fn)(void *ctx, double t, const double *s);
+
+typedef struct appell_system {
+    int n;                  /* states */
+    appell_deriv_fn deriv;
+    appell_check_fn check;  /* may be NULL */
+    appell_check_fn report; /* progress, may be NULL: called after every step */
+    void *ctx;
+} appell_system;
+
+typedef struct appell_counts {
+    long outputs;  /* rows of out written (valid also when a run stops early) */
+    long steps, rejected;
+    double t_fail, v_fail; /* where a run stopped, and a value for its message (rk4: its dt) */
+} appell_counts;
+
+/* Value, rate and acceleration of profile `kind` with `data` at t (codes: 0 zero, 1 constant, 2 cycloidal,
+ * 3 quintic, 4 sine, 5 cubic table; see appell.drive.pack_profile). */
+void appell_profile(int kind, const double *data, double t, double out[3]);
+
+/* Classical RK4 with step dt (nsteps steps, the last one ending at t1). With te (m ascending times) the
+ * output is the cubic Hermite interpolant at te, else every step (nsteps + 1 rows). work: 7 n doubles. */
+int appell_rk4(const appell_system *sys, double t0, double t1, double dt, long nsteps, const double *te, long m,
+               double *x, double *work, double *out, appell_counts *counts);
+
+/* Dormand-Prince 5(4), the algorithm of scipy's RK45 (tableau, error norm, step control, first step, quartic
+ * dense output at te). first_step <= 0 selects it; max_steps 0: no limit. work: 9 n doubles. */
+int appell_dopri5(const appell_system *sys, double t0, double t1, double *y, double rtol, const double *atol,
+                  const double *te, long m, double max_step, double first_step, long max_steps, double *work,
+                  double *out, appell_counts *counts);
+
+/* scipy's select_initial_step for an error estimator of `order`: f0 = f(t0, y); f1 and tmp are scratch. */
+int appell_first_step(const appell_system *sys, double t0, double t1, const double *y, const double *f0,
+                      double *f1, double *tmp, const double *atol, double rtol, double max_step, int order,
+                      double *h_abs);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
