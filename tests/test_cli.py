@@ -132,3 +132,14 @@ def test_sweep_writes_a_zarr_store_of_the_full_factorial(tmp_path):
                         (("--param", "arm.mass=1,2", "--out", out), "--force")):
         bad = run("sweep", ROOT / "examples" / "two_link_rp.toml", *args)
         assert bad.returncode == 2 and words in bad.stderr and "Traceback" not in bad.stderr, bad.stderr
+
+
+def test_export_writes_a_c_library_that_make_builds(tmp_path):
+    out = tmp_path / "c"
+    r = run("export", ROOT / "examples" / "two_link_rp.toml", "--c", out)
+    assert r.returncode == 0, r.stderr
+    assert (out / "Makefile").exists() and (out / "main.c").exists()
+    again = run("export", ROOT / "examples" / "two_link_rp.toml", "--c", out)
+    assert again.returncode == 2 and "--force" in again.stderr and "Traceback" not in again.stderr
+    missing = run("export", ROOT / "examples" / "two_link_rp.toml")
+    assert missing.returncode == 2 and "--c DIR" in missing.stderr

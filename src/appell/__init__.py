@@ -17,6 +17,7 @@ from .profiles import Constant, Cycloidal, FromCallable, Quintic, Sine, Table  #
 from .results import Result  # noqa: E402
 from .simulate import simulate  # noqa: E402
 from .sweep import grid, sweep  # noqa: E402
+from . import export  # noqa: E402
 from .spec import (  # noqa: E402
     Backlash, Body, Controller, Coordinate, Friction, Link, Material, Offset, Payload, Section, Spec, TipLoad,
     Transmission,

@@ -1,4 +1,4 @@
-"""Command line: ``appell build|simulate|info|modes|linearize|sweep|bench SPEC``."""
+"""Command line: ``appell build|simulate|info|modes|linearize|sweep|export|bench SPEC``."""
 
 from __future__ import annotations
 
@@ -233,6 +233,18 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_export(args) -> int:
+    """The model and a program running the spec's motion as plain C (a library, main.c, Makefile, CMake)."""
+    from .export import export_c
+
+    if not args.c:
+        raise AppellError("give --c DIR: the directory for the C sources")
+    _, model = _load(args)
+    written = export_c(model, args.c, force=args.force, progress=_say)
+    print(f"{model.name}: wrote {len(written)} files to {args.c}; build with `make -C {args.c}` or cmake")
+    return 0
+
+
 def cmd_bench(args) -> int:
     root = Path.cwd()
     if not (root / "benchmarks" / "__main__.py").exists():
@@ -302,6 +314,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="sweep.zarr", help="Zarr store (default ./sweep.zarr)")
     p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
     p.set_defaults(fn=cmd_sweep)
+    p = with_spec("export", "the model and a program running the spec's motion as plain C")
+    p.add_argument("--c", metavar="DIR", help="directory for the C library, main.c, Makefile and CMakeLists.txt")
+    p.add_argument("--force", action="store_true", help="write into DIR even if it is not empty")
+    p.set_defaults(fn=cmd_export)
     p = sub.add_parser("bench", help="run the benchmark suite (from a source checkout)")
     p.add_argument("--quick", action="store_true")
     p.add_argument("--out", default="bench-out")

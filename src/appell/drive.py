@@ -35,15 +35,11 @@ def pack_profile(profile: Profile | None):
     return 6, profile  # FromCallable or any other Profile: called back from C
 
 
-def make_drive(model, p=None, inputs=None, controllers=None):
-    """A :class:`appell._drive.Drive` for ``model`` with parameters ``p``.
-
-    ``inputs``: dict coordinate -> profile replacing the spec's (as in
-    :func:`appell.simulate`); ``controllers``: list of :class:`appell.Controller`
-    replacing the spec's ``[[controller]]`` tables (``[]`` for none).
-    """
-    from . import _drive
-
+def pack(model, inputs=None, controllers=None) -> dict:
+    """The flat arrays of a drive of ``model``: profiles (``kinds``, ``offsets``, ``data``, ``callables``:
+    prescribed coordinates, then the inputs over ``q_names``, then the controllers' references) and the
+    controllers (``law``, ``measure``, ``act``, ``zslot``, ``kp``, ``ki``, ``kd``, ``ct_motor``), plus
+    ``joint_of_motor`` and ``rigid_zero`` over ``q_names`` (for computed torque)."""
     model_inputs = model.with_inputs(inputs) if inputs else model
     if controllers is None:
         controllers = model.spec.controllers
@@ -83,14 +79,30 @@ def make_drive(model, p=None, inputs=None, controllers=None):
     coords = {c.name: c for c in model.layout.coordinates}
     rigid_zero = [int(coords[n].kind not in joint_kinds and not n.endswith("_motor")) for n in model.q_names]
     joint_of_motor = [q.get(n[: -len("_motor")], -1) if n.endswith("_motor") else -1 for n in model.q_names]
+    return dict(kinds=kinds, offsets=offsets, data=data, callables=callables, law=law, measure=measure, act=act,
+                zslot=zslot, kp=kp, ki=ki, kd=kd, joint_of_motor=joint_of_motor, rigid_zero=rigid_zero,
+                ct_motor=ct_motor)
+
+
+def make_drive(model, p=None, inputs=None, controllers=None):
+    """A :class:`appell._drive.Drive` for ``model`` with parameters ``p``.
+
+    ``inputs``: dict coordinate -> profile replacing the spec's (as in
+    :func:`appell.simulate`); ``controllers``: list of :class:`appell.Controller`
+    replacing the spec's ``[[controller]]`` tables (``[]`` for none).
+    """
+    from . import _drive
+
+    a = pack(model, inputs, controllers)
     try:
         drive = _drive.Drive(model._c.capsules(), len(model.q_names), len(model.prescribed_names),
-                             model.params(p), kinds, offsets, data, callables, law, measure, act, zslot,
-                             kp, ki, kd, joint_of_motor, rigid_zero, ct_motor)
+                             model.params(p), a["kinds"], a["offsets"], a["data"], a["callables"], a["law"],
+                             a["measure"], a["act"], a["zslot"], a["kp"], a["ki"], a["kd"], a["joint_of_motor"],
+                             a["rigid_zero"], a["ct_motor"])
     except AttributeError as exc:  # a module compiled before the drive existed
         raise AppellError(f"{model.module_file} has no C drive interface; rebuild it ({exc})") from None
     drive.set_names(model.q_names, model.prescribed_names)
     return drive
 
 
-__all__ = ["make_drive", "pack_profile"]
+__all__ = ["make_drive", "pack", "pack_profile"]

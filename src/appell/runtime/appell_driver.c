@@ -1,0 +1,51 @@
+/* appell_driver.c -- see appell_driver.h. The same inputs and controllers as appell's Python drive
+ * (appell/_drive.pyx) for the laws a standalone program can have: profiles and PD/PID. */
+#include <math.h>
+#include <stddef.h>
+
+#include "appell_model.h"
+#include "appell_driver.h"
+
+int appell_drive_deriv(void *ctx, double t, const double *s, double *s_dot)
+{
+    appell_drive *d = (appell_drive *)ctx;
+    const appell_model *m = d->model;
+    const int nq = m->nq, npr = m->npr;
+    double ref[3];
+    for (int k = 0; k < npr; ++k) {
+        appell_profile(d->kind[k], d->data + d->offset[k], t, ref);
+        d->pr[k] = ref[0];
+        d->pr[npr + k] = ref[1];
+        d->pr[2 * npr + k] = ref[2];
+    }
+    for (int k = 0; k < nq; ++k) {
+        appell_profile(d->kind[npr + k], d->data + d->offset[npr + k], t, ref);
+        d->u[k] = ref[0];
+    }
+    for (int k = 0; k < d->nc; ++k) {
+        int j = d->measure[k];
+        appell_profile(d->kind[npr + nq + k], d->data + d->offset[npr + nq + k], t, ref);
+        double e = ref[0] - s[j], v = d->kp[k] * e + d->kd[k] * (ref[1] - s[nq + j]);
+        d->err[k] = e;
+        if (d->zslot[k] >= 0)
+            v += d->ki[k] * s[2 * nq + d->zslot[k]];
+        d->u[d->act[k]] += v;
+    }
+    for (int k = 0; k < nq; ++k)
+        if (!isfinite(d->u[k]))
+            return APPELL_E_INPUT;
+    int rc = m->rhs(t, s, d->pr, d->p, d->u, s_dot);
+    d->nfev += 1;
+    if (rc)
+        return APPELL_E_NOT_PD;
+    for (int k = 0; k < d->nc; ++k)
+        if (d->zslot[k] >= 0)
+            s_dot[2 * nq + d->zslot[k]] = d->err[k];
+    return 0;
+}
+
+appell_system appell_drive_system(appell_drive *drive, int nz)
+{
+    appell_system sys = {2 * drive->model->nq + nz, appell_drive_deriv, NULL, NULL, drive};
+    return sys;
+}
