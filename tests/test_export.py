@@ -3,8 +3,10 @@ motion as appell.simulate does."""
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -23,11 +25,15 @@ def _build_make(directory, module):
     return directory / module
 
 
+#: cmake: the one the test extra installs beside this Python, else the one on PATH
+CMAKE = next((str(p) for p in [Path(sys.executable).parent / "cmake"] if p.exists()), None) or shutil.which("cmake")
+
+
 def _build_cmake(directory, module):
     build = directory / "build"
-    subprocess.run(["cmake", "-S", str(directory), "-B", str(build), "-DCMAKE_BUILD_TYPE=Release"], check=True,
+    subprocess.run([CMAKE, "-S", str(directory), "-B", str(build), "-DCMAKE_BUILD_TYPE=Release"], check=True,
                    capture_output=True, text=True)
-    subprocess.run(["cmake", "--build", str(build)], check=True, capture_output=True, text=True)
+    subprocess.run([CMAKE, "--build", str(build)], check=True, capture_output=True, text=True)
     return build / module
 
 
@@ -42,7 +48,7 @@ def test_the_exported_program_runs_the_spec_as_simulate_does(tmp_path, example):
     module = module_name(spec)
     written = appell.export.export_c(model, tmp_path / "c")
     assert {p.name for p in written} >= {"main.c", "Makefile", "CMakeLists.txt", f"{module}.h", "appell_runtime.c"}
-    builders = [_build_make] + ([_build_cmake] if shutil.which("cmake") else [])
+    builders = [_build_make, _build_cmake] if CMAKE or os.environ.get("CI") else [_build_make]
     sim = spec.simulate
     ref = appell.simulate(model, (0.0, sim.t_end), method="dopri5", rtol=sim.rtol, atol=sim.atol,
                           samples=sim.samples)

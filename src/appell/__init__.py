@@ -25,7 +25,7 @@ from .spec import (  # noqa: E402
 
 __all__ = [
     "AppellError", "BuildError", "SpecError", "IntegrationError", "NameNotFound", "MotionLimitError", "Model", "build", "simulate", "Result",
-    "sweep", "grid",
+    "sweep", "grid", "export",
     "Spec", "Link", "Coordinate", "Offset", "Body", "Material", "Section", "Payload",
     "Transmission", "Backlash", "Friction", "Controller", "TipLoad",
     "Constant", "Cycloidal", "Quintic", "Sine", "Table", "FromCallable",
