@@ -142,4 +142,4 @@ def test_export_writes_a_c_library_that_make_builds(tmp_path):
     again = run("export", ROOT / "examples" / "two_link_rp.toml", "--c", out)
     assert again.returncode == 2 and "--force" in again.stderr and "Traceback" not in again.stderr
     missing = run("export", ROOT / "examples" / "two_link_rp.toml")
-    assert missing.returncode == 2 and "--c DIR" in missing.stderr
+    assert missing.returncode == 2 and "--c DIR" in missing.stderr and "--fmu" in missing.stderr

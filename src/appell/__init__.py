@@ -17,7 +17,7 @@ from .profiles import Constant, Cycloidal, FromCallable, Quintic, Sine, Table  #
 from .results import Result  # noqa: E402
 from .simulate import simulate  # noqa: E402
 from .sweep import grid, sweep  # noqa: E402
-from . import export  # noqa: E402
+from . import export, fmu  # noqa: E402
 from .spec import (  # noqa: E402
     Backlash, Body, Controller, Coordinate, Friction, Link, Material, Offset, Payload, Section, Spec, TipLoad,
     Transmission,
@@ -25,7 +25,7 @@ from .spec import (  # noqa: E402
 
 __all__ = [
     "AppellError", "BuildError", "SpecError", "IntegrationError", "NameNotFound", "MotionLimitError", "Model", "build", "simulate", "Result",
-    "sweep", "grid", "export",
+    "sweep", "grid", "export", "fmu",
     "Spec", "Link", "Coordinate", "Offset", "Body", "Material", "Section", "Payload",
     "Transmission", "Backlash", "Friction", "Controller", "TipLoad",
     "Constant", "Cycloidal", "Quintic", "Sine", "Table", "FromCallable",

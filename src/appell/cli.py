@@ -236,12 +236,19 @@ def cmd_sweep(args) -> int:
 def cmd_export(args) -> int:
     """The model and a program running the spec's motion as plain C (a library, main.c, Makefile, CMake)."""
     from .export import export_c
+    from .fmu import export_fmu
 
-    if not args.c:
-        raise AppellError("give --c DIR: the directory for the C sources")
+    if not args.c and not args.fmu:
+        raise AppellError("give --c DIR (C sources) and/or --fmu OUT.fmu (an FMI 2.0 FMU)")
+    if args.fmu and not args.fmu.endswith(".fmu"):
+        raise AppellError(f"--fmu {args.fmu}: give a file name ending in .fmu")
     _, model = _load(args)
-    written = export_c(model, args.c, force=args.force, progress=_say)
-    print(f"{model.name}: wrote {len(written)} files to {args.c}; build with `make -C {args.c}` or cmake")
+    if args.c:
+        written = export_c(model, args.c, force=args.force, progress=_say)
+        print(f"{model.name}: wrote {len(written)} files to {args.c}; build with `make -C {args.c}` or cmake")
+    if args.fmu:
+        export_fmu(model, args.fmu, force=args.force, progress=_say)
+        print(f"{model.name}: wrote {args.fmu} (FMI 2.0, model exchange and co-simulation)")
     return 0
 
 
@@ -314,9 +321,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="sweep.zarr", help="Zarr store (default ./sweep.zarr)")
     p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
     p.set_defaults(fn=cmd_sweep)
-    p = with_spec("export", "the model and a program running the spec's motion as plain C")
+    p = with_spec("export", "the model as plain C (library, program, Makefile, CMake) or as an FMI 2.0 FMU")
     p.add_argument("--c", metavar="DIR", help="directory for the C library, main.c, Makefile and CMakeLists.txt")
-    p.add_argument("--force", action="store_true", help="write into DIR even if it is not empty")
+    p.add_argument("--fmu", metavar="OUT.fmu", help="an FMI 2.0 FMU, model exchange and co-simulation")
+    p.add_argument("--force", action="store_true", help="write into a non-empty DIR or over OUT.fmu")
     p.set_defaults(fn=cmd_export)
     p = sub.add_parser("bench", help="run the benchmark suite (from a source checkout)")
     p.add_argument("--quick", action="store_true")

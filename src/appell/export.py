@@ -37,7 +37,8 @@ int main(int argc, char **argv)
     enum { NQ = ${PREFIX}_NQ, NPR = ${PREFIX}_NPR, N = 2 * ${PREFIX}_NQ + SETUP_NZ };
     double pr[3 * NPR + 1], u[NQ + 1], err[SETUP_NC + 1], s[N], work[9 * N], out[SETUP_SAMPLES * N], te[SETUP_SAMPLES];
     appell_drive drive = {&${module}_model, setup_p, setup_kind, setup_offset, setup_data, SETUP_NC,
-                          setup_measure, setup_act, setup_zslot, setup_kp, setup_ki, setup_kd, pr, u, err, 0};
+                          setup_measure, setup_act, setup_zslot, setup_kp, setup_ki, setup_kd, pr, u, err, 0,
+                          NULL};
     appell_system sys = appell_drive_system(&drive, SETUP_NZ);
     appell_counts counts;
     int rc;

@@ -20,7 +20,7 @@ int appell_drive_deriv(void *ctx, double t, const double *s, double *s_dot)
     }
     for (int k = 0; k < nq; ++k) {
         appell_profile(d->kind[npr + k], d->data + d->offset[npr + k], t, ref);
-        d->u[k] = ref[0];
+        d->u[k] = ref[0] + (d->u_extra ? d->u_extra[k] : 0.0);
     }
     for (int k = 0; k < d->nc; ++k) {
         int j = d->measure[k];

@@ -25,6 +25,7 @@ typedef struct appell_drive {
     /* work, sized by the model: pr (3 npr), u (nq), err (nc) */
     double *pr, *u, *err;
     long nfev;
+    const double *u_extra; /* generalised forces added to the inputs (nq), or NULL (an FMU's inputs) */
 } appell_drive;
 
 /* status codes of the driver (beside those of appell_runtime.h) */
