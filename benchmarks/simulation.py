@@ -55,6 +55,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
+PARTS = ("jacobian", "explicit", "stiff", "exudyn", "sweep")
 
 
 def per_call_us(fn, *args, number=None, repeat=7) -> float:
@@ -275,8 +276,11 @@ def part_sweep(n_runs=1000, t_end=0.5):
 
 
 def markdown(results) -> str:
-    out = ["# Simulation in C: Jacobians, integrator overhead, stiff models", "",
-           f"{results['meta']['date']}, {results['meta']['machine']}, one run (side by side).", ""]
+    meta = results["meta"]
+    when = f"{meta['date']}, {meta['machine']}, side by side within each part"
+    if "kept_from" in meta:
+        when += f"; parts other than {', '.join(meta['parts'])} from the run of {meta['kept_from']}"
+    out = ["# Simulation in C: Jacobians, integrator overhead, stiff models, Exudyn, sweeps", "", when + ".", ""]
     if "jacobian" in results:
         out += ["## Analytic Jacobian d(rhs)/dx against the rhs", "",
                 "| model | N | nx | rhs ops | Jacobian ops | ops ratio | rhs µs | Jacobian µs | time ratio | "
@@ -336,8 +340,7 @@ def markdown(results) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--parts", nargs="+", default=["jacobian", "explicit", "stiff", "exudyn", "sweep"],
-                    choices=["jacobian", "explicit", "stiff", "exudyn", "sweep"])
+    ap.add_argument("--parts", nargs="+", default=list(PARTS), choices=PARTS)
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
     ap.add_argument("--cache", help="build cache (default: a fresh temporary one, so build times are real)")
     args = ap.parse_args(argv)
@@ -350,6 +353,11 @@ def main(argv=None) -> int:
     results = {"meta": {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
                         "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
                         "parts": args.parts}}
+    previous = args.out / "simulation.json"
+    if previous.exists() and set(args.parts) != set(PARTS):  # a subset rerun keeps the other parts' rows
+        kept = json.loads(previous.read_text())
+        results.update((k, v) for k, v in kept.items() if k in PARTS and k not in args.parts)
+        results["meta"]["kept_from"] = kept["meta"]["date"]
     for part in args.parts:
         results[part] = globals()[f"part_{part}"]()
     args.out.mkdir(parents=True, exist_ok=True)

@@ -24,9 +24,9 @@ Profile codes and their data (``appell.drive.pack_profile`` writes them):
 offset), 5 table (n, t[n+1], then the cubic coefficients c0[n] .. c3[n] of
 ``sum c_k (t - t_i)^(3-k)``), 6 Python callable.
 """
-from libc.math cimport sin, cos, sqrt, fabs, ceil, pow, nextafter, isfinite, INFINITY
+from libc.math cimport ceil, fabs, isfinite, INFINITY
 from posix.time cimport clock_gettime, timespec, CLOCK_MONOTONIC
-from cpython.pycapsule cimport PyCapsule_GetName, PyCapsule_GetPointer
+from cpython.pycapsule cimport PyCapsule_GetPointer
 cimport numpy as cnp
 import numpy as np
 
@@ -60,6 +60,14 @@ cdef extern from "appell_runtime.h" nogil:
     int appell_first_step(const appell_system *sys, double t0, double t1, const double *y, const double *f0,
                           double *f1, double *tmp, const double *atol, double rtol, double max_step, int order,
                           double *h_abs)
+    ctypedef int (*appell_jac_fn)(void *ctx, double t, const double *s, double *J) noexcept nogil
+    ctypedef struct appell_implicit_counts:
+        long njev, nlu
+    int APPELL_E_SINGULAR
+    int appell_radau5(const appell_system *sys, appell_jac_fn jac, double t0, double t1, double *y, double rtol,
+                      const double *atol, const double *te, long m, double max_step, double first_step,
+                      long max_steps, double *work, double *cwork, int *iwork, double *out, appell_counts *counts,
+                      appell_implicit_counts *icounts)
 
 DEF LAW_PID = 0
 DEF LAW_COMPUTED_TORQUE = 1
@@ -76,6 +84,7 @@ DEF E_MAXSTEPS = 8       # more steps than max_steps (err_k: steps)
 DEF E_PYTHON = 9         # a Python profile raised (pyexc)
 DEF E_STEP = 10          # the step size fell below its floor
 DEF E_DIVERGED = 11      # the error estimate or the state became NaN or infinite
+DEF E_SINGULAR = 12      # radau5's Newton matrix is singular
 
 
 class LeftCollar(Exception):
@@ -94,93 +103,10 @@ def evaluate(int kind, data, double t):
     return out[0], out[1], out[2]
 
 
-# Radau IIA (order 5) constants, as in scipy.integrate._ivp.radau (float literals: this module divides in C)
-cdef double RC0 = (4.0 - sqrt(6.0)) / 10.0, RC1 = (4.0 + sqrt(6.0)) / 10.0
-cdef double RE0 = (-13.0 - 7.0 * sqrt(6.0)) / 3.0, RE1 = (-13.0 + 7.0 * sqrt(6.0)) / 3.0, RE2 = -1.0 / 3.0
-cdef double RMU_REAL = 3.0 + pow(3.0, 2.0 / 3.0) - pow(3.0, 1.0 / 3.0)
-cdef double RMU_CR = 3.0 + 0.5 * (pow(3.0, 1.0 / 3.0) - pow(3.0, 2.0 / 3.0))
-cdef double RMU_CI = 0.5 * (pow(3.0, 5.0 / 6.0) + pow(3.0, 7.0 / 6.0))
-cdef double RT[3][3]
-cdef double RTI[3][3]
-cdef double RP[3][3]
-RT[0][:] = [0.09443876248897524, -0.14125529502095421, 0.03002919410514742]
-RT[1][:] = [0.25021312296533332, 0.20412935229379994, -0.38294211275726192]
-RT[2][:] = [1.0, 1.0, 0.0]
-RTI[0][:] = [4.17871859155190428, 0.32768282076106237, 0.52337644549944951]
-RTI[1][:] = [-4.17871859155190428, -0.32768282076106237, 0.47662355450055044]
-RTI[2][:] = [0.50287263494578682, -2.57192694985560522, 0.59603920482822492]
-RP[0][:] = [13.0 / 3.0 + 7.0 * sqrt(6.0) / 3.0, -23.0 / 3.0 - 22.0 * sqrt(6.0) / 3.0, 10.0 / 3.0 + 5.0 * sqrt(6.0)]
-RP[1][:] = [13.0 / 3.0 - 7.0 * sqrt(6.0) / 3.0, -23.0 / 3.0 + 22.0 * sqrt(6.0) / 3.0, 10.0 / 3.0 - 5.0 * sqrt(6.0)]
-RP[2][:] = [1.0 / 3.0, -8.0 / 3.0, 10.0 / 3.0]
-DEF NEWTON_MAXITER = 6
-
-
 cdef double _now() noexcept nogil:
     cdef timespec ts
     clock_gettime(CLOCK_MONOTONIC, &ts)
     return ts.tv_sec + 1e-9 * ts.tv_nsec
-
-
-cdef double _predict(double h_abs, double h_abs_old, double err, double err_old) noexcept nogil:
-    """scipy's ``predict_factor`` (Hairer & Wanner's predictive step control); ``-1`` stands for None."""
-    cdef double mult = 1.0
-    if not (err_old < 0 or h_abs_old < 0 or err == 0):
-        mult = h_abs / h_abs_old * pow(err_old / err, 0.25)
-    if err == 0:
-        return INFINITY
-    return min(1.0, mult) * pow(err, -0.25)
-
-
-# LAPACK's LU (dgetrf/zgetrf) and solves (dgetrs/zgetrs), taken from scipy.linalg.cython_lapack's C-API
-# capsules at import: no build-time dependency on scipy. The matrices are C row-major, so LAPACK sees their
-# transposes; the solves use trans = 'T' (for the complex one too: a transpose, not a conjugate).
-ctypedef void (*dgetrf_t)(int *, int *, double *, int *, int *, int *) noexcept nogil
-ctypedef void (*dgetrs_t)(char *, int *, int *, double *, int *, int *, double *, int *, int *) noexcept nogil
-ctypedef void (*zgetrf_t)(int *, int *, double complex *, int *, int *, int *) noexcept nogil
-ctypedef void (*zgetrs_t)(char *, int *, int *, double complex *, int *, int *, double complex *, int *,
-                          int *) noexcept nogil
-cdef dgetrf_t _dgetrf = NULL
-cdef dgetrs_t _dgetrs = NULL
-cdef zgetrf_t _zgetrf = NULL
-cdef zgetrs_t _zgetrs = NULL
-
-
-cdef void *_lapack(str name) except NULL:
-    from scipy.linalg import cython_lapack
-
-    cap = cython_lapack.__pyx_capi__[name]
-    return PyCapsule_GetPointer(cap, PyCapsule_GetName(cap))
-
-
-_dgetrf = <dgetrf_t>_lapack("dgetrf")
-_dgetrs = <dgetrs_t>_lapack("dgetrs")
-_zgetrf = <zgetrf_t>_lapack("zgetrf")
-_zgetrs = <zgetrs_t>_lapack("zgetrs")
-
-
-cdef int _lu_real(Py_ssize_t n, double[:, ::1] A, int[::1] piv) noexcept nogil:
-    """LU with partial pivoting in place; returns nonzero if singular."""
-    cdef int m = <int>n, info = 0
-    _dgetrf(&m, &m, &A[0, 0], &m, &piv[0], &info)
-    return info
-
-
-cdef void _solve_real(Py_ssize_t n, double[:, ::1] A, int[::1] piv, double[::1] b) noexcept nogil:
-    cdef int m = <int>n, one = 1, info = 0
-    cdef char trans = b'T'
-    _dgetrs(&trans, &m, &one, &A[0, 0], &m, &piv[0], &b[0], &m, &info)
-
-
-cdef int _lu_complex(Py_ssize_t n, double complex[:, ::1] A, int[::1] piv) noexcept nogil:
-    cdef int m = <int>n, info = 0
-    _zgetrf(&m, &m, &A[0, 0], &m, &piv[0], &info)
-    return info
-
-
-cdef void _solve_complex(Py_ssize_t n, double complex[:, ::1] A, int[::1] piv, double complex[::1] b) noexcept nogil:
-    cdef int m = <int>n, one = 1, info = 0
-    cdef char trans = b'T'
-    _zgetrs(&trans, &m, &one, &A[0, 0], &m, &piv[0], &b[0], &m, &info)
 
 
 cdef int _sys_deriv(void *ctx, double t, const double *s, double *o) noexcept nogil:
@@ -189,6 +115,10 @@ cdef int _sys_deriv(void *ctx, double t, const double *s, double *o) noexcept no
 
 cdef int _sys_check(void *ctx, double t, const double *s) noexcept nogil:
     return (<Drive>ctx)._limits_c(t, s)
+
+
+cdef int _sys_jac(void *ctx, double t, const double *s, double *J) noexcept nogil:
+    return (<Drive>ctx)._jacobian_c(t, s, J)
 
 
 cdef int _sys_report(void *ctx, double t, const double *s) noexcept nogil:
@@ -498,23 +428,39 @@ cdef class Drive:
         if code == E_STEP:
             raise FloatingPointError(f"{self.err_method}: the step size became too small at t={t:.6g}; the model "
                                      "is stiff or has diverged: use method='radau5' or 'LSODA'")
+        if code == E_SINGULAR:
+            raise FloatingPointError(f"{self.err_method}: the Newton matrix is singular at t={t:.6g}; the model has "
+                                     "most likely diverged there")
         if code == E_DIVERGED:
             raise FloatingPointError(f"{self.err_method}: the state became infinite or NaN after t={t:.6g}; the "
                                      "integration has diverged" + (f"; take a smaller dt (now {v:g} s)" if v > 0 else ""))
         raise RuntimeError(f"drive status {code}")
 
+    cdef int _need_jacobian(self) except -1:
+        if self.jac == NULL:
+            raise AttributeError("this drive's model library has no analytic Jacobian; call "
+                                 "model.build_jacobian() (once; cached) and make the drive again")
+        return 0
+
     cdef int _jacobian(self, double t, const double *s, double *J) except -1:
+        self._need_jacobian()
+        cdef int rc = self._jacobian_c(t, s, J)
+        if rc:
+            self._raise(rc)
+        return 0
+
+    cdef int _jacobian_c(self, double t, const double *s, double *J) noexcept nogil:
         """``J = d/ds [x_dot, z_dot]`` (n x n, row-major, n = 2 nq + nz) at ``(t, s)``: the model's analytic
         Jacobian with the controllers' dependence on the state (PD/PID gains, the PID integrals, and
-        computed torque through the inverse dynamics' own derivatives in its rigid limit)."""
+        computed torque through the inverse dynamics' own derivatives in its rigid limit). 0 or a status
+        code; the model must have the Jacobian (``_need_jacobian``)."""
         cdef int nq = self.nq, nx = 2 * self.nq, nz = self.nz, n = 2 * self.nq + self.nz
         cdef int k, i, j, c, m, a, r, ri, src, rc, any_ct = 0
         cdef int rows[2]
         cdef double v
-        if self.jac == NULL:
-            raise AttributeError("this drive's model library has no analytic Jacobian; call "
-                                 "model.build_jacobian() (once; cached) and make the drive again")
-        self._inputs(t, s, s + nx)
+        rc = self._inputs_c(t, s, s + nx)
+        if rc:
+            return rc
         for i in range(nq * nx):
             self.dudx[i] = 0.0
         for i in range(nq * nz):
@@ -560,8 +506,7 @@ cdef class Drive:
         rc = self.jac(t, s, &self.pr[0], &self.p[0], &self.u[0], &self.dudx[0], &self.jx[0], &self.minv[0])
         self.njev += 1
         if rc:
-            raise FloatingPointError(f"mass matrix is not positive definite (pivot {rc}, {self._name(rc - 1)}) "
-                                     f"at t={t:.6g}: the Jacobian cannot be formed there")
+            return self._fail(E_NOT_PD, rc, t, 0.0)
         for i in range(n * n):
             J[i] = 0.0
         for i in range(nx):
@@ -640,7 +585,7 @@ cdef class Drive:
         """A C integrator's status, with what its counts say kept for the message (see _raise)."""
         if rc == APPELL_E_MAXSTEPS:
             return self._fail(E_MAXSTEPS, <int>c.v_fail, c.t_fail, 0.0)
-        if rc == APPELL_E_STEP or rc == APPELL_E_DIVERGED:
+        if rc == APPELL_E_STEP or rc == APPELL_E_DIVERGED or rc == APPELL_E_SINGULAR:
             return self._fail(rc, 0, c.t_fail, c.v_fail)
         return rc
 
@@ -721,244 +666,37 @@ cdef class Drive:
 
     def radau5(self, double t0, double t1, s0, double rtol, atol, t_eval, double max_step=INFINITY,
                double first_step=0.0, long max_steps=0, progress=None, double progress_every=0.25):
-        """Radau IIA of order 5 (three stages, implicit) with the analytic Jacobian, in C: the algorithm of
-        scipy's ``Radau`` (Hairer & Wanner, Sec. IV.8: simplified Newton on the eigen-decomposed
-        collocation system, a real and a complex LU, the same error estimate, step control, Jacobian
-        reuse and cubic dense output), so the two agree to round-off when scipy is given the same
-        Jacobian. Returns ``(t_eval, s, stats)`` with ``steps``, ``rejected``, ``njev``, ``nlu``."""
-        cdef Py_ssize_t n = 2 * self.nq + self.nz, i, j, k, m, je = 0
-        cdef double t = t0, t_new, h, h_abs, h_abs_start, h_abs_old = -1.0, err_old = -1.0, err_norm = 0.0
-        cdef double min_step, newton_tol, safety, factor, rate, xx, px
-        cdef double t_prev = t0, h_prev = 1.0, dnorm
-        cdef double ch[3]
-        cdef bint converged, accepted, rejected, current_jac, lu_ok = False, have_sol = False, recompute
-        cdef int n_iter = 0
-        cdef long steps = 0, nrejected = 0, nlu = 0
+        """Radau IIA of order 5 (three stages, implicit) with the analytic Jacobian, in C (``appell_radau5``,
+        without the GIL unless a profile is a Python function): the algorithm of scipy's ``Radau`` (Hairer
+        & Wanner, Sec. IV.8: simplified Newton on the eigen-decomposed collocation system, a real and a
+        complex LU, the same error estimate, step control, Jacobian reuse and cubic dense output), so the
+        two agree to round-off when scipy is given the same Jacobian. Returns ``(t_eval, s, stats)`` with
+        ``steps``, ``rejected``, ``njev``, ``nlu``."""
+        cdef Py_ssize_t n = 2 * self.nq + self.nz
+        cdef int rc
+        cdef appell_counts c
+        cdef appell_implicit_counts ic
+        cdef appell_system sys = self._system()
         if np.shape(s0) != (n,) or n == 0:
             raise ValueError(f"state: expected {n} values (at least one), got shape {np.shape(s0)}")
-        if self.jac == NULL:
-            raise AttributeError("radau5 needs the analytic Jacobian; call model.build_jacobian() (once; cached) "
-                                 "and make the drive again")
-        cdef double[::1] y = np.array(s0, dtype=float), y_new = np.empty(n), f = np.empty(n), fn = np.empty(n)
-        cdef double[::1] tmp = np.empty(n), sc_v = np.empty(n), ze = np.empty(n), er = np.empty(n)
-        cdef double[::1] at = np.broadcast_to(np.asarray(atol, dtype=float), (n,)).copy(), y_prev = np.empty(n)
-        cdef double[:, ::1] J = np.zeros((n, n)), LR = np.zeros((n, n))
-        cdef double complex[:, ::1] LC = np.zeros((n, n), dtype=complex)
-        cdef double complex[::1] fc = np.empty(n, dtype=complex)
-        cdef int[::1] pr_ = np.zeros(n, dtype=np.intc), pc_ = np.zeros(n, dtype=np.intc)
-        cdef double[:, ::1] Z = np.zeros((3, n)), W = np.zeros((3, n)), F = np.zeros((3, n)), Q = np.zeros((n, 3))
-        cdef double[:, ::1] dW = np.zeros((3, n))
+        self._need_jacobian()
+        cdef double[::1] y = np.array(s0, dtype=float)
+        cdef double[::1] at = np.broadcast_to(np.asarray(atol, dtype=float), (n,)).copy()
+        cdef double[::1] work = np.zeros(2 * n * n + 23 * n)
+        cdef double[::1] cwork = np.zeros(2 * (n * n + n))
+        cdef int[::1] iwork = np.zeros(2 * n, dtype=np.intc)
         cdef double[::1] te = np.ascontiguousarray(t_eval, dtype=float)
-        m = te.shape[0]
-        result = np.empty((m, n))
+        result = np.empty((max(te.shape[0], 1), n))
         cdef double[:, ::1] out = result
-        cdef double complex mu_c
-        cdef double mu_r
-        cdef double dW_old
-        cdef appell_system sys = self._system()
-        cdef int rc
-        newton_tol = max(10 * 2.220446049250313e-16 / rtol, min(0.03, sqrt(rtol)))
-        failure = None
-        self.left_which = -1
-        self.last_report = _now()
-        try:
-            self._check_limits(t, &y[0])
-            self._deriv(t, &y[0], &f[0])
-            if first_step > 0:
-                h_abs = first_step
-            else:
-                rc = appell_first_step(&sys, t0, t1, &y[0], &f[0], &fn[0], &tmp[0], &at[0], rtol, max_step, 3, &h_abs)
-                if rc:
-                    self._raise(rc)
-            self._jacobian(t, &y[0], &J[0, 0])
-            current_jac = True
-            while je < m and te[je] <= t0:
-                out[je, :] = y
-                je += 1
-            while t < t1:
-                min_step = 10 * fabs(nextafter(t, INFINITY) - t)
-                h_abs_start = h_abs
-                if h_abs > max_step:
-                    h_abs = max_step
-                    h_abs_old, err_old = -1.0, -1.0
-                elif h_abs < min_step:
-                    h_abs = min_step
-                    h_abs_old, err_old = -1.0, -1.0
-                rejected = False
-                accepted = False
-                while not accepted:
-                    if h_abs < min_step:
-                        raise FloatingPointError(
-                            f"radau5: the step size became too small at t={t:.6g}"
-                            + (f" ({failure})" if failure else "") + "; the model has most likely diverged "
-                            "or left its valid range there")
-                    t_new = t + h_abs
-                    if t_new > t1:
-                        t_new = t1
-                    h = t_new - t
-                    h_abs = fabs(h)
-                    ch[0], ch[1], ch[2] = h * RC0, h * RC1, h
-                    for i in range(n):  # the starting guess: last step's collocation polynomial, extrapolated
-                        for k in range(3):
-                            if have_sol:
-                                px = (t + ch[k] - t_prev) / h_prev
-                                Z[k, i] = y_prev[i] + px * (Q[i, 0] + px * (Q[i, 1] + px * Q[i, 2])) - y[i]
-                            else:
-                                Z[k, i] = 0.0
-                    for i in range(n):
-                        sc_v[i] = at[i] + fabs(y[i]) * rtol
-                    converged = False
-                    mu_r = RMU_REAL / h
-                    mu_c = (RMU_CR - 1j * RMU_CI) / h
-                    while not converged:
-                        if not lu_ok:
-                            for i in range(n):
-                                for j in range(n):
-                                    LR[i, j] = -J[i, j]
-                                    LC[i, j] = -J[i, j]
-                                LR[i, i] += mu_r
-                                LC[i, i] += mu_c
-                            if _lu_real(n, LR, pr_) or _lu_complex(n, LC, pc_):
-                                raise FloatingPointError(f"radau5: the Newton matrix is singular at t={t:.6g}")
-                            nlu += 2
-                            lu_ok = True
-                        # simplified Newton on the transformed collocation system (scipy's solve_collocation_system)
-                        for k in range(3):
-                            for i in range(n):
-                                W[k, i] = RTI[k][0] * Z[0, i] + RTI[k][1] * Z[1, i] + RTI[k][2] * Z[2, i]
-                        dW_old = -1.0
-                        rate = -1.0
-                        converged = False
-                        for n_iter in range(1, NEWTON_MAXITER + 1):
-                            try:
-                                for k in range(3):
-                                    for i in range(n):
-                                        tmp[i] = y[i] + Z[k, i]
-                                    self._deriv(t + ch[k], &tmp[0], &F[k, 0])
-                            except FloatingPointError as exc:  # a wild iterate: not converged, try a smaller step
-                                failure = str(exc)
-                                break
-                            for i in range(n):
-                                if not (isfinite(F[0, i]) and isfinite(F[1, i]) and isfinite(F[2, i])):
-                                    break
-                            else:
-                                i = -1
-                            if i >= 0:
-                                break
-                            for i in range(n):
-                                dW[0, i] = (F[0, i] * RTI[0][0] + F[1, i] * RTI[0][1] + F[2, i] * RTI[0][2]
-                                            - mu_r * W[0, i])
-                                fc[i] = (F[0, i] * (RTI[1][0] + 1j * RTI[2][0]) + F[1, i] * (RTI[1][1] + 1j * RTI[2][1])
-                                         + F[2, i] * (RTI[1][2] + 1j * RTI[2][2]) - mu_c * (W[1, i] + 1j * W[2, i]))
-                            _solve_real(n, LR, pr_, dW[0])
-                            _solve_complex(n, LC, pc_, fc)
-                            dnorm = 0.0
-                            for i in range(n):
-                                dW[1, i] = fc[i].real
-                                dW[2, i] = fc[i].imag
-                                dnorm += (dW[0, i] / sc_v[i]) ** 2 + (dW[1, i] / sc_v[i]) ** 2 \
-                                    + (dW[2, i] / sc_v[i]) ** 2
-                            dnorm = sqrt(dnorm / (3 * n))
-                            if dW_old >= 0:
-                                rate = dnorm / dW_old
-                            if rate >= 0 and (rate >= 1 or pow(rate, NEWTON_MAXITER - n_iter + 1) / (1 - rate) * dnorm
-                                              > newton_tol):
-                                break
-                            for i in range(n):
-                                W[0, i] += dW[0, i]
-                                W[1, i] += dW[1, i]
-                                W[2, i] += dW[2, i]
-                            for k in range(3):
-                                for i in range(n):
-                                    Z[k, i] = RT[k][0] * W[0, i] + RT[k][1] * W[1, i] + RT[k][2] * W[2, i]
-                            if dnorm == 0 or (rate >= 0 and rate / (1 - rate) * dnorm < newton_tol):
-                                converged = True
-                                break
-                            dW_old = dnorm
-                        if not converged:
-                            if current_jac:
-                                break
-                            self._jacobian(t, &y[0], &J[0, 0])
-                            current_jac = True
-                            lu_ok = False
-                    if not converged:
-                        h_abs *= 0.5
-                        lu_ok = False
-                        continue
-                    for i in range(n):
-                        y_new[i] = y[i] + Z[2, i]
-                        ze[i] = (Z[0, i] * RE0 + Z[1, i] * RE1 + Z[2, i] * RE2) / h
-                        er[i] = f[i] + ze[i]
-                    _solve_real(n, LR, pr_, er)
-                    err_norm = 0.0
-                    for i in range(n):
-                        sc_v[i] = at[i] + max(fabs(y[i]), fabs(y_new[i])) * rtol
-                        err_norm += (er[i] / sc_v[i]) ** 2
-                    err_norm = sqrt(err_norm / n)
-                    safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter)
-                    if rejected and err_norm > 1:
-                        for i in range(n):
-                            tmp[i] = y[i] + er[i]
-                        self._deriv(t, &tmp[0], &fn[0])
-                        for i in range(n):
-                            er[i] = fn[i] + ze[i]
-                        _solve_real(n, LR, pr_, er)
-                        err_norm = 0.0
-                        for i in range(n):
-                            err_norm += (er[i] / sc_v[i]) ** 2
-                        err_norm = sqrt(err_norm / n)
-                    if not isfinite(err_norm):
-                        raise FloatingPointError(f"radau5: the state became infinite or NaN after t={t:.6g}; the "
-                                                 "integration has diverged")
-                    if err_norm > 1:
-                        h_abs *= max(0.2, safety * _predict(h_abs, h_abs_old, err_norm, err_old))
-                        lu_ok = False
-                        rejected = True
-                        nrejected += 1
-                    else:
-                        accepted = True
-                recompute = n_iter > 2 and rate > 1e-3
-                factor = min(10.0, safety * _predict(h_abs, h_abs_old, err_norm, err_old))
-                if not recompute and factor < 1.2:
-                    factor = 1.0
-                else:
-                    lu_ok = False
-                self._deriv(t_new, &y_new[0], &fn[0])
-                steps += 1
-                if max_steps and steps >= max_steps and t_new < t1:
-                    raise TooManySteps(steps, t_new)
-                self._check_limits(t_new, &y_new[0])
-                if recompute:
-                    self._jacobian(t_new, &y_new[0], &J[0, 0])
-                    current_jac = True
-                else:
-                    current_jac = False
-                h_abs_old = h_abs_start
-                err_old = err_norm
-                h_abs = h_abs * factor
-                for i in range(n):  # the dense output of this step: y + Q [x, x^2, x^3]
-                    for k in range(3):
-                        Q[i, k] = Z[0, i] * RP[0][k] + Z[1, i] * RP[1][k] + Z[2, i] * RP[2][k]
-                while je < m and te[je] <= t_new:
-                    px = (te[je] - t) / h
-                    for i in range(n):
-                        out[je, i] = y[i] + px * (Q[i, 0] + px * (Q[i, 1] + px * Q[i, 2]))
-                    je += 1
-                y_prev[:] = y
-                t_prev, h_prev, have_sol = t, h, True
-                t = t_new
-                y[:] = y_new
-                f[:] = fn
-                if progress is not None and _now() - self.last_report >= progress_every:
-                    self.last_report = _now()
-                    progress(t)
-        except LeftCollar:
-            return np.asarray(te)[:je].copy(), result[:je], {"steps": steps, "rejected": nrejected,
-                                                             "njev": self.njev, "nlu": nlu}
-        except (FloatingPointError, TooManySteps):
-            self.partial = (np.asarray(te)[:je].copy(), result[:je].copy())
-            raise
-        return np.asarray(te).copy(), result, {"steps": steps, "rejected": nrejected, "njev": self.njev, "nlu": nlu}
+        cdef double dummy = 0.0
+        cdef const double *pte = &te[0] if te.shape[0] else &dummy
+        self._start("radau5", progress, progress_every)
+        with nogil:
+            rc = appell_radau5(&sys, _sys_jac, t0, t1, &y[0], rtol, &at[0], pte, te.shape[0], max_step, first_step,
+                               max_steps, &work[0], &cwork[0], &iwork[0], &out[0, 0], &c, &ic)
+        stats = {"steps": c.steps, "rejected": c.rejected, "njev": ic.njev, "nlu": ic.nlu}
+        t, x = self._finish(self._counted(rc, &c), te, result[: te.shape[0]], c.outputs)
+        return t, x, stats
 
     def reset_count(self):
         """Set :attr:`nfev` and :attr:`njev` to zero."""

@@ -285,3 +285,347 @@ int appell_dopri5(const appell_system *sys, double t0, double t1, double *y, dou
     }
     return 0;
 }
+
+/* ---- Radau IIA of order 5 (scipy.integrate._ivp.radau, in C) ------------------------------------------------ */
+#include <complex.h>
+
+#define NEWTON_MAXITER 6
+static const double RT[3][3] = {{0.09443876248897524, -0.14125529502095421, 0.03002919410514742},
+                                {0.25021312296533332, 0.20412935229379994, -0.38294211275726192},
+                                {1.0, 1.0, 0.0}};
+static const double RTI[3][3] = {{4.17871859155190428, 0.32768282076106237, 0.52337644549944951},
+                                 {-4.17871859155190428, -0.32768282076106237, 0.47662355450055044},
+                                 {0.50287263494578682, -2.57192694985560522, 0.59603920482822492}};
+
+/* LU with partial pivoting in place (row-major n x n); 1 if singular */
+static int lu_real(int n, double *A, int *piv)
+{
+    for (int k = 0; k < n; ++k) {
+        int p = k;
+        double big = fabs(A[k * n + k]);
+        for (int i = k + 1; i < n; ++i)
+            if (fabs(A[i * n + k]) > big) {
+                big = fabs(A[i * n + k]);
+                p = i;
+            }
+        if (big == 0.0)
+            return 1;
+        piv[k] = p;
+        if (p != k)
+            for (int j = 0; j < n; ++j) {
+                double v = A[k * n + j];
+                A[k * n + j] = A[p * n + j];
+                A[p * n + j] = v;
+            }
+        for (int i = k + 1; i < n; ++i) {
+            double v = A[i * n + k] /= A[k * n + k];
+            if (v != 0.0)
+                for (int j = k + 1; j < n; ++j) A[i * n + j] -= v * A[k * n + j];
+        }
+    }
+    return 0;
+}
+
+static void solve_real(int n, const double *A, const int *piv, double *b)
+{
+    for (int k = 0; k < n; ++k)
+        if (piv[k] != k) {
+            double v = b[k];
+            b[k] = b[piv[k]];
+            b[piv[k]] = v;
+        }
+    for (int i = 0; i < n; ++i)
+        for (int k = 0; k < i; ++k) b[i] -= A[i * n + k] * b[k];
+    for (int i = n - 1; i >= 0; --i) {
+        for (int k = i + 1; k < n; ++k) b[i] -= A[i * n + k] * b[k];
+        b[i] /= A[i * n + i];
+    }
+}
+
+static double cabs1(double complex z) { return fabs(creal(z)) + fabs(cimag(z)); }
+
+static int lu_complex(int n, double complex *A, int *piv)
+{
+    for (int k = 0; k < n; ++k) {
+        int p = k;
+        double big = cabs1(A[k * n + k]);
+        for (int i = k + 1; i < n; ++i)
+            if (cabs1(A[i * n + k]) > big) {
+                big = cabs1(A[i * n + k]);
+                p = i;
+            }
+        if (big == 0.0)
+            return 1;
+        piv[k] = p;
+        if (p != k)
+            for (int j = 0; j < n; ++j) {
+                double complex v = A[k * n + j];
+                A[k * n + j] = A[p * n + j];
+                A[p * n + j] = v;
+            }
+        for (int i = k + 1; i < n; ++i) {
+            double complex v = A[i * n + k] /= A[k * n + k];
+            if (v != 0.0)
+                for (int j = k + 1; j < n; ++j) A[i * n + j] -= v * A[k * n + j];
+        }
+    }
+    return 0;
+}
+
+static void solve_complex(int n, const double complex *A, const int *piv, double complex *b)
+{
+    for (int k = 0; k < n; ++k)
+        if (piv[k] != k) {
+            double complex v = b[k];
+            b[k] = b[piv[k]];
+            b[piv[k]] = v;
+        }
+    for (int i = 0; i < n; ++i)
+        for (int k = 0; k < i; ++k) b[i] -= A[i * n + k] * b[k];
+    for (int i = n - 1; i >= 0; --i) {
+        for (int k = i + 1; k < n; ++k) b[i] -= A[i * n + k] * b[k];
+        b[i] /= A[i * n + i];
+    }
+}
+
+/* scipy's predict_factor; -1 stands for None */
+static double predict(double h_abs, double h_abs_old, double err, double err_old)
+{
+    double mult = 1.0;
+    if (!(err_old < 0 || h_abs_old < 0 || err == 0))
+        mult = h_abs / h_abs_old * pow(err_old / err, 0.25);
+    if (err == 0)
+        return INFINITY;
+    return fmin(1.0, mult) * pow(err, -0.25);
+}
+
+int appell_radau5(const appell_system *sys, appell_jac_fn jac, double t0, double t1, double *y, double rtol,
+                  const double *atol, const double *te, long m, double max_step, double first_step, long max_steps,
+                  double *work, double *cwork, int *iwork, double *out, appell_counts *counts,
+                  appell_implicit_counts *icounts)
+{
+    const int n = sys->n;
+    const double s6 = sqrt(6.0);
+    const double C0 = (4.0 - s6) / 10.0, C1 = (4.0 + s6) / 10.0;
+    const double E0 = (-13.0 - 7.0 * s6) / 3.0, E1 = (-13.0 + 7.0 * s6) / 3.0, E2 = -1.0 / 3.0;
+    const double MU_REAL = 3.0 + pow(3.0, 2.0 / 3.0) - pow(3.0, 1.0 / 3.0);
+    const double complex MU_COMPLEX = (3.0 + 0.5 * (pow(3.0, 1.0 / 3.0) - pow(3.0, 2.0 / 3.0)))
+                                      - 0.5 * (pow(3.0, 5.0 / 6.0) + pow(3.0, 7.0 / 6.0)) * I;
+    const double P[3][3] = {{13.0 / 3.0 + 7.0 * s6 / 3.0, -23.0 / 3.0 - 22.0 * s6 / 3.0, 10.0 / 3.0 + 5.0 * s6},
+                            {13.0 / 3.0 - 7.0 * s6 / 3.0, -23.0 / 3.0 + 22.0 * s6 / 3.0, 10.0 / 3.0 - 5.0 * s6},
+                            {1.0 / 3.0, -8.0 / 3.0, 10.0 / 3.0}};
+    double *J = work, *LR = J + n * n, *y_new = LR + n * n, *f = y_new + n, *fn = f + n, *tmp = fn + n,
+           *sc = tmp + n, *ze = sc + n, *er = ze + n, *y_prev = er + n, *Z = y_prev + n, *W = Z + 3 * n,
+           *F = W + 3 * n, *Q = F + 3 * n, *dW = Q + 3 * n;
+    double complex *LC = (double complex *)cwork, *fc = LC + n * n;
+    int *piv_r = iwork, *piv_c = iwork + n;
+    double t = t0, h_abs, h_abs_old = -1.0, err_old = -1.0, err_norm = 0.0, rate = -1.0, t_prev = t0, h_prev = 1.0;
+    double newton_tol = fmax(10 * 2.220446049250313e-16 / rtol, fmin(0.03, sqrt(rtol)));
+    int lu_ok = 0, have_sol = 0, current_jac, n_iter = 0, rc, failure = 0;
+    long j = 0;
+    counts->outputs = counts->steps = counts->rejected = 0;
+    icounts->njev = icounts->nlu = 0;
+    if ((rc = check(sys, sys->check, t, y)) || (rc = sys->deriv(sys->ctx, t, y, f)))
+        return rc;
+    if (first_step > 0)
+        h_abs = first_step;
+    else if ((rc = appell_first_step(sys, t0, t1, y, f, fn, tmp, atol, rtol, max_step, 3, &h_abs)))
+        return rc;
+    if ((rc = jac(sys->ctx, t, y, J)))
+        return rc;
+    icounts->njev += 1;
+    current_jac = 1;
+    for (; j < m && te[j] <= t0; ++j)
+        for (int i = 0; i < n; ++i) out[j * n + i] = y[i];
+    counts->outputs = j;
+    while (t < t1) {
+        double min_step = 10 * fabs(nextafter(t, INFINITY) - t), h_abs_start = h_abs, t_new = t, h = 0.0;
+        double safety = 1.0;
+        int accepted = 0, rejected = 0;
+        if (h_abs > max_step) {
+            h_abs = max_step;
+            h_abs_old = err_old = -1.0;
+        } else if (h_abs < min_step) {
+            h_abs = min_step;
+            h_abs_old = err_old = -1.0;
+        }
+        while (!accepted) {
+            double ch[3], mu_r;
+            double complex mu_c;
+            int converged = 0;
+            if (h_abs < min_step) /* the last failure of a stage evaluation says more than the step size */
+                return failure ? failure : fail(counts, APPELL_E_STEP, t, h_abs);
+            t_new = t + h_abs;
+            if (t_new > t1)
+                t_new = t1;
+            h = t_new - t;
+            h_abs = fabs(h);
+            ch[0] = h * C0;
+            ch[1] = h * C1;
+            ch[2] = h;
+            for (int k = 0; k < 3; ++k) /* the starting guess: last step's collocation polynomial, extrapolated */
+                for (int i = 0; i < n; ++i) {
+                    double px = (t + ch[k] - t_prev) / h_prev;
+                    Z[k * n + i] = have_sol ? y_prev[i] + px * (Q[i * 3] + px * (Q[i * 3 + 1] + px * Q[i * 3 + 2])) - y[i]
+                                            : 0.0;
+                }
+            for (int i = 0; i < n; ++i) sc[i] = atol[i] + fabs(y[i]) * rtol;
+            mu_r = MU_REAL / h;
+            mu_c = MU_COMPLEX / h;
+            while (!converged) {
+                double dW_old = -1.0;
+                if (!lu_ok) {
+                    for (int i = 0; i < n; ++i)
+                        for (int k = 0; k < n; ++k) {
+                            LR[i * n + k] = -J[i * n + k] + (i == k ? mu_r : 0.0);
+                            LC[i * n + k] = -J[i * n + k] + (i == k ? mu_c : 0.0);
+                        }
+                    if (lu_real(n, LR, piv_r) || lu_complex(n, LC, piv_c))
+                        return fail(counts, APPELL_E_SINGULAR, t, h);
+                    icounts->nlu += 2;
+                    lu_ok = 1;
+                }
+                /* simplified Newton on the transformed collocation system (scipy's solve_collocation_system) */
+                for (int k = 0; k < 3; ++k)
+                    for (int i = 0; i < n; ++i)
+                        W[k * n + i] = RTI[k][0] * Z[i] + RTI[k][1] * Z[n + i] + RTI[k][2] * Z[2 * n + i];
+                rate = -1.0;
+                for (n_iter = 1; n_iter <= NEWTON_MAXITER; ++n_iter) {
+                    int bad = 0;
+                    double dnorm = 0.0;
+                    for (int k = 0; k < 3 && !bad; ++k) {
+                        for (int i = 0; i < n; ++i) tmp[i] = y[i] + Z[k * n + i];
+                        if ((rc = sys->deriv(sys->ctx, t + ch[k], tmp, F + k * n))) {
+                            failure = rc; /* a wild iterate: not converged, try a smaller step */
+                            bad = 1;
+                        }
+                    }
+                    for (int i = 0; i < 3 * n && !bad; ++i)
+                        if (!isfinite(F[i]))
+                            bad = 1;
+                    if (bad)
+                        break;
+                    for (int i = 0; i < n; ++i) {
+                        dW[i] = F[i] * RTI[0][0] + F[n + i] * RTI[0][1] + F[2 * n + i] * RTI[0][2] - mu_r * W[i];
+                        fc[i] = F[i] * (RTI[1][0] + RTI[2][0] * I) + F[n + i] * (RTI[1][1] + RTI[2][1] * I)
+                                + F[2 * n + i] * (RTI[1][2] + RTI[2][2] * I) - mu_c * (W[n + i] + W[2 * n + i] * I);
+                    }
+                    solve_real(n, LR, piv_r, dW);
+                    solve_complex(n, LC, piv_c, fc);
+                    for (int i = 0; i < n; ++i) {
+                        dW[n + i] = creal(fc[i]);
+                        dW[2 * n + i] = cimag(fc[i]);
+                        for (int k = 0; k < 3; ++k) dnorm += (dW[k * n + i] / sc[i]) * (dW[k * n + i] / sc[i]);
+                    }
+                    dnorm = sqrt(dnorm / (3 * n));
+                    if (dW_old >= 0)
+                        rate = dnorm / dW_old;
+                    if (rate >= 0 && (rate >= 1 || pow(rate, NEWTON_MAXITER - n_iter + 1) / (1 - rate) * dnorm > newton_tol))
+                        break;
+                    for (int i = 0; i < 3 * n; ++i) W[i] += dW[i];
+                    for (int k = 0; k < 3; ++k)
+                        for (int i = 0; i < n; ++i)
+                            Z[k * n + i] = RT[k][0] * W[i] + RT[k][1] * W[n + i] + RT[k][2] * W[2 * n + i];
+                    if (dnorm == 0 || (rate >= 0 && rate / (1 - rate) * dnorm < newton_tol)) {
+                        converged = 1;
+                        break;
+                    }
+                    dW_old = dnorm;
+                }
+                if (n_iter > NEWTON_MAXITER)
+                    n_iter = NEWTON_MAXITER;
+                if (!converged) {
+                    if (current_jac)
+                        break;
+                    if ((rc = jac(sys->ctx, t, y, J)))
+                        return rc;
+                    icounts->njev += 1;
+                    current_jac = 1;
+                    lu_ok = 0;
+                }
+            }
+            if (!converged) {
+                h_abs *= 0.5;
+                lu_ok = 0;
+                continue;
+            }
+            err_norm = 0.0;
+            for (int i = 0; i < n; ++i) {
+                y_new[i] = y[i] + Z[2 * n + i];
+                ze[i] = (Z[i] * E0 + Z[n + i] * E1 + Z[2 * n + i] * E2) / h;
+                er[i] = f[i] + ze[i];
+            }
+            solve_real(n, LR, piv_r, er);
+            for (int i = 0; i < n; ++i) {
+                sc[i] = atol[i] + fmax(fabs(y[i]), fabs(y_new[i])) * rtol;
+                err_norm += (er[i] / sc[i]) * (er[i] / sc[i]);
+            }
+            err_norm = sqrt(err_norm / n);
+            safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter);
+            if (rejected && err_norm > 1) {
+                for (int i = 0; i < n; ++i) tmp[i] = y[i] + er[i];
+                if ((rc = sys->deriv(sys->ctx, t, tmp, fn)))
+                    return rc;
+                for (int i = 0; i < n; ++i) er[i] = fn[i] + ze[i];
+                solve_real(n, LR, piv_r, er);
+                err_norm = 0.0;
+                for (int i = 0; i < n; ++i) err_norm += (er[i] / sc[i]) * (er[i] / sc[i]);
+                err_norm = sqrt(err_norm / n);
+            }
+            if (!isfinite(err_norm))
+                return fail(counts, APPELL_E_DIVERGED, t, 0.0);
+            if (err_norm > 1) {
+                h_abs *= fmax(0.2, safety * predict(h_abs, h_abs_old, err_norm, err_old));
+                lu_ok = 0;
+                rejected = 1;
+                counts->rejected += 1;
+            } else {
+                accepted = 1;
+            }
+        }
+        int recompute = n_iter > 2 && rate > 1e-3;
+        double factor = fmin(10.0, safety * predict(h_abs, h_abs_old, err_norm, err_old));
+        if (!recompute && factor < 1.2)
+            factor = 1.0;
+        else
+            lu_ok = 0;
+        if ((rc = sys->deriv(sys->ctx, t_new, y_new, fn)))
+            return rc;
+        counts->steps += 1;
+        if (max_steps && counts->steps >= max_steps && t_new < t1)
+            return fail(counts, APPELL_E_MAXSTEPS, t_new, (double)counts->steps);
+        if ((rc = check(sys, sys->check, t_new, y_new)))
+            return rc;
+        if (recompute) {
+            if ((rc = jac(sys->ctx, t_new, y_new, J)))
+                return rc;
+            icounts->njev += 1;
+            current_jac = 1;
+        } else {
+            current_jac = 0;
+        }
+        h_abs_old = h_abs_start;
+        err_old = err_norm;
+        h_abs *= factor;
+        for (int i = 0; i < n; ++i) /* the dense output of this step: y + Q [x, x^2, x^3] */
+            for (int k = 0; k < 3; ++k) Q[i * 3 + k] = Z[i] * P[0][k] + Z[n + i] * P[1][k] + Z[2 * n + i] * P[2][k];
+        for (; j < m && te[j] <= t_new; ++j) {
+            double px = (te[j] - t) / h;
+            for (int i = 0; i < n; ++i)
+                out[j * n + i] = y[i] + px * (Q[i * 3] + px * (Q[i * 3 + 1] + px * Q[i * 3 + 2]));
+        }
+        counts->outputs = j;
+        for (int i = 0; i < n; ++i) {
+            y_prev[i] = y[i];
+            y[i] = y_new[i];
+            f[i] = fn[i];
+        }
+        t_prev = t;
+        h_prev = h;
+        have_sol = 1;
+        t = t_new;
+        if ((rc = check(sys, sys->report, t, y)))
+            return rc;
+    }
+    return 0;
+}

@@ -16,6 +16,7 @@ extern "C" {
 #define APPELL_E_MAXSTEPS 8  /* more steps than max_steps (counts.steps) */
 #define APPELL_E_STEP 10     /* the step size fell below its floor */
 #define APPELL_E_DIVERGED 11 /* the state or the error estimate became NaN or infinite */
+#define APPELL_E_SINGULAR 12 /* radau5: the Newton matrix is singular */
 
 /* s_dot = f(t, s); returns 0 or a status code */
 typedef int (*appell_deriv_fn)(void *ctx, double t, const double *s, double *s_dot);
@@ -50,6 +51,21 @@ int appell_rk4(const appell_system *sys, double t0, double t1, double dt, long n
 int appell_dopri5(const appell_system *sys, double t0, double t1, double *y, double rtol, const double *atol,
                   const double *te, long m, double max_step, double first_step, long max_steps, double *work,
                   double *out, appell_counts *counts);
+
+/* d f / d s at (t, s) into J (n x n, row-major); 0 or a status code */
+typedef int (*appell_jac_fn)(void *ctx, double t, const double *s, double *J);
+
+/* Radau IIA of order 5, the algorithm of scipy's Radau (Hairer & Wanner IV.8: simplified Newton on the
+ * eigen-decomposed collocation system with one real and one complex LU, the same error estimate, step
+ * control, Jacobian reuse and cubic dense output at te). work: 2 n^2 + 23 n doubles, cwork: n^2 + n complex
+ * values (2 (n^2 + n) doubles), iwork: 2 n ints. counts: njev and nlu are kept in steps' neighbours below. */
+typedef struct appell_implicit_counts {
+    long njev, nlu;
+} appell_implicit_counts;
+int appell_radau5(const appell_system *sys, appell_jac_fn jac, double t0, double t1, double *y, double rtol,
+                  const double *atol, const double *te, long m, double max_step, double first_step, long max_steps,
+                  double *work, double *cwork, int *iwork, double *out, appell_counts *counts,
+                  appell_implicit_counts *icounts);
 
 /* scipy's select_initial_step for an error estimator of `order`: f0 = f(t0, y); f1 and tmp are scratch. */
 int appell_first_step(const appell_system *sys, double t0, double t1, const double *y, const double *f0,
