@@ -49,13 +49,14 @@ class EquationsOfMotion:
 
     @classmethod
     def assemble(cls, formulation, layout, symbols, builder, links, *, mass_matrix, inertial, inertial_bias,
-                 origins, kinetic_energy, potential_energy, reactions=(), started=None, notes=None):
+                 origins, tip_rotations, kinetic_energy, potential_energy, reactions=(), started=None, notes=None):
         """The equations from a formulation's pieces, the same way for every formulation.
 
         ``inertial`` / ``inertial_bias``: ``dS/dq_ddot`` (inertia minus gravity) of every coordinate
         by name, with the actual accelerations / with the free ones zero; the links'
         elastic and damping forces are added here; ``origins``: base-frame collar and tip
-        origins per link.
+        origins per link; ``tip_rotations``: base-frame rotation (rows) of each tip frame, which
+        carries the link's named points.
         """
         Q = {}
         for m in links:
@@ -63,6 +64,10 @@ class EquationsOfMotion:
         forcing = [u - inertial_bias.get(n, ZERO) + Q.get(n, ZERO) for u, n in zip(symbols.u, layout.q_names)]
         inverse = [inertial.get(n, ZERO) - Q.get(n, ZERO) for n in layout.effort_names]
         points = [e for oC, oT in origins for e in (*oC, *oT)]
+        for i, name in layout.extra_points:  # named points, fixed in the tip frame: o_T + R_T r
+            R, oT = tip_rotations[i], origins[i][1]
+            r = [symbols.p[f"{layout.links[i]}.{name}_{a}"] for a in "xyz"]
+            points += [oT[k] + sum(R[k][j] * r[j] for j in range(3)) for k in range(3)]
         for m in links:
             points += list(m.deflections().values())
         return cls(

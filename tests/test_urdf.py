@@ -160,3 +160,38 @@ def test_urdf_errors_name_what_to_fix(odd, tmp_path):
         appell.Spec.from_urdf(odd, overlay={"pedestal": {"beam": "euler-bernoulli"}})
     with pytest.raises(SpecError, match="nothing to move"):
         appell.Spec.from_urdf(odd, base="wrist")
+
+
+def test_massless_frames_become_named_points_where_pinocchio_puts_them():
+    path = ROBOTS / "ur_description" / "urdf" / "ur5_robot.urdf"
+    spec = appell.Spec.from_urdf(path)
+    model = appell.build(spec)
+    assert {"wrist_3_link.tool0", "wrist_3_link.ee_link"} <= set(model.point_names)
+    pm = pin.buildModelFromUrdf(str(path))
+    pd = pm.createData()
+    rng = np.random.default_rng(8)
+    for _ in range(3):
+        q = rng.uniform(-3.0, 3.0, 6)
+        pin.framesForwardKinematics(pm, pd, q)
+        pts = model.points(0.0, np.concatenate([q, np.zeros(6)]))
+        for frame in ("tool0", "ee_link"):
+            want = pd.oMf[pm.getFrameId(frame)].translation
+            assert np.max(np.abs(pts[f"wrist_3_link.{frame}"] - want)) < 1e-12, frame
+
+
+def test_named_points_of_a_spec_and_their_errors():
+    base = {"name": "pointed", "link": [{"name": "a", "joint": "R", "front_length": 0.3,
+                                         "body": {"mass": 1.0, "com": [0.1, 0.0, 0.0]},
+                                         "points": {"probe": [0.1, 0.2, 0.0]}}]}
+    model = appell.build(base)
+    x = np.array([0.7, 0.0])
+    c, s = np.cos(0.7), np.sin(0.7)  # the tip frame is the collar turned by q, 0.3 out along its x
+    want = np.array([0.3 * c + 0.1 * c - 0.2 * s, 0.3 * s + 0.1 * s + 0.2 * c, 0.0])
+    assert np.allclose(model.points(0.0, x)["a.probe"], want, atol=1e-15)
+    assert np.allclose(model.points(0.0, x, p={"a.probe_y": 0.0})["a.probe"][:2], [0.4 * c, 0.4 * s], atol=1e-15)
+    for bad, words in (({"tip": [0, 0, 0]}, "every link has"), ({"p": [0, 0]}, "3 numbers"), ({"1x": [0, 0, 0]},
+                                                                                                  "not a valid name"),
+                       ([1, 2, 3], "table of name")):
+        d = {**base, "link": [{**base["link"][0], "points": bad}]}
+        with pytest.raises(SpecError, match=words):
+            appell.Spec.from_dict(d)

@@ -75,6 +75,9 @@ class Layout:
         self.param_names = _param_names(spec, self.massive, self.payloads)
         self.param_index = {n: k for k, n in enumerate(self.param_names)}
         self.point_names = [f"{n}.{w}" for n in self.links for w in ("collar", "tip")]
+        # named points of the links (in their tip frames), after every collar and tip
+        self.extra_points = [(i, p) for i, link in enumerate(spec.links) for p in link.points]
+        self.point_names += [f"{self.links[i]}.{p}" for i, p in self.extra_points]
         self.joint_force_names = [
             name
             for link in spec.links
@@ -113,6 +116,7 @@ class Layout:
                     **_joint_model_topology(link),
                     **({"offset": link.offset.compiled()} if link.offset.constant else {}),
                     **({"tip_load": True} if link.tip_load is not None else {}),
+                    **({"points": list(link.points)} if link.points else {}),
                 }
                 for i, (link, name, joint, beam, massive, payload) in enumerate(
                     zip(self.spec.links, self.links, self.joints, self.beams, self.massive, self.payloads)
@@ -232,6 +236,7 @@ def _param_names(spec, massive, payloads) -> list[str]:
             names += [f"{n}.payload_{k}" for k in INERTIA_KEYS]
         if link.tip_load is not None:
             names += [f"{n}.tip_{w}_{a}" for w in ("force", "moment") for a in "xyz"]
+        names += [f"{n}.{p}_{a}" for p in link.points for a in "xyz"]
         names += joint_model_params(link)
     return names
 
@@ -266,5 +271,7 @@ def default_params(spec, layout: Layout | None = None) -> dict[str, float]:
         if link.tip_load is not None:
             for w in ("force", "moment"):
                 values.update(zip((f"{n}.tip_{w}_{a}" for a in "xyz"), map(float, getattr(link.tip_load, w))))
+        for point, xyz in link.points.items():
+            values.update(zip((f"{n}.{point}_{a}" for a in "xyz"), map(float, xyz)))
         values.update(_joint_model_values(link))
     return {name: float(values[name]) for name in layout.param_names}

@@ -309,6 +309,7 @@ class Link:
     tip_load: TipLoad | None = None
     transmission: dict = field(default_factory=dict)  # "revolute" / "prismatic" -> Transmission
     friction: dict = field(default_factory=dict)  # "revolute" / "prismatic" -> Friction
+    points: dict = field(default_factory=dict)  # name -> (x, y, z) in the tip frame: named points of the link
 
     def __post_init__(self) -> None:
         if self.has_revolute and self.revolute is None:
@@ -588,6 +589,26 @@ _FRICTION = {
 PARTS = ("revolute", "prismatic")
 
 
+def _read_points(problems: Problems, value: Any, path: str) -> Any:
+    """``{ tool0 = [x, y, z], ... }``: named points fixed in the link's tip frame (m)."""
+    if not isinstance(value, Mapping):
+        problems.add(path, f"expected a table of name = [x, y, z], got {type(value).__name__}",
+                     'write points = { tool0 = [0.0, 0.0, 0.1] } (positions in the tip frame, m)')
+        return INVALID
+    out = {}
+    for name, xyz in value.items():
+        where = join(path, str(name))
+        if Identifier().read(problems, name, where) is INVALID:
+            continue
+        if name in ("collar", "tip"):
+            problems.add(where, f"{name!r} is the name of a point every link has", "give the point another name")
+            continue
+        v = Vector(3).read(problems, xyz, where)
+        if v is not INVALID:
+            out[name] = v
+    return out if len(out) == len(value) else INVALID
+
+
 def _read_parts(problems: Problems, value: Any, path: str, schema: dict, factory: type) -> Any:
     """``{ revolute = {...}, prismatic = {...} }`` of a joint model."""
     parts = read_table(problems, value, path, {part: Sub(schema, factory) for part in PARTS})
@@ -673,6 +694,7 @@ _LINK = {
     "damping": Sub(_DAMPING, Damping, optional=False),
     "transmission": Using(lambda pr, v, path: _read_parts(pr, v, path, _TRANSMISSION, Transmission), {}),
     "friction": Using(lambda pr, v, path: _read_parts(pr, v, path, _FRICTION, Friction), {}),
+    "points": Using(lambda pr, v, path: _read_points(pr, v, path), {}),
 }
 
 
@@ -993,6 +1015,10 @@ def _link_to_dict(link: Any, keep_profiles: bool) -> Any:
                 value = {part: _dataclass_to_dict(model) for part, model in value.items()}
             if value:
                 out[key] = value
+            continue
+        if key == "points":
+            if value:
+                out[key] = _plain(value)
             continue
         if key in _INPUT_KEY:
             value = _coordinate_to_dict(value, _INPUT_KEY[key], keep_profiles)

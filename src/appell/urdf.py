@@ -16,9 +16,10 @@ link of its own (``R`` or ``P``):
   link's ``body``, in the collar frame; links attached by fixed joints (and the
   part of the tree beyond ``tip``, as if its joints were locked at zero) are
   merged into the body they hang on, by the parallel-axis theorem;
-* subtrees of fixed joints that carry no mass (``tool0``, ``ee_link``, a
-  ``base`` frame) are frames, not branches: they are left out (their names are
-  kept in ``spec.urdf["frames"]``);
+* subtrees of fixed joints that carry no mass (``tool0``, ``ee_link``) are
+  frames, not branches: they become named points of the link they hang on
+  (``model.points()["wrist_3_link.tool0"]``; names in ``spec.urdf["frames"]``);
+  frames on the base before the first joint are left out;
 * joint limits are kept as metadata in ``spec.urdf["limits"]`` (name ->
   ``(lower, upper, effort, velocity)``).
 
@@ -160,12 +161,15 @@ class _Tree:
             parts += self.rigid_parts(j.child, T @ _transform(j.origin))
         return parts
 
-    def frames(self, link, cut=()):
-        names = []
+    def frames(self, link, cut=(), T=None):
+        """``(name, transform from link)`` of every link below ``link`` off the ``cut`` joints."""
+        T = np.eye(4) if T is None else T
+        out = []
         for j in self.children.get(link, []):
             if j not in cut:
-                names += [j.child] + self.frames(j.child, cut)
-        return names
+                Tj = T @ _transform(j.origin)
+                out += [(j.child, Tj)] + self.frames(j.child, cut, Tj)
+        return out
 
 
 def _chain(tree, base, tip):
@@ -246,13 +250,18 @@ def from_urdf(path, overlay=None, base=None, tip=None):
         cut = [c for c in tree.children.get(j.child, []) if c in on_chain]
         m, com, inertia = _combine(_parts_to_next(tree, j.child, on_chain))
         com_c, I_c = A.T @ com, A.T @ inertia @ A
-        frames += [n for n in tree.frames(j.child, _Ids(cut)) if tree.mass_below(n) == 0]
+        here = [(n, T) for n, T in tree.frames(j.child, _Ids(cut)) if tree.mass_below(n) == 0]
+        frames += [n for n, _ in here]
         name = _identifier(j.child)
         kind = "R" if j.type != "prismatic" else "P"
         link = {"name": name, "joint": kind, "offset": {"xyz": xyz.tolist(), "rpy": _rpy(R_off)},
                 "body": {"mass": m, "com": com_c.tolist(),
                          "inertia": [I_c[0, 0], I_c[1, 1], I_c[2, 2], I_c[0, 1], I_c[0, 2], I_c[1, 2]]}}
         extra = overlay.get(j.child, {})
+        tip_x = float(extra.get("front_length", 0.0)) if extra.get("beam", "rigid") != "rigid" else 0.0
+        if here:  # massless frames hanging off the link: named points in its tip frame
+            link["points"] = {_identifier(n): (A.T @ T[:3, 3] - np.array([tip_x, 0.0, 0.0])).tolist()
+                              for n, T in here}
         if extra.get("beam", "rigid") != "rigid":
             link.pop("body")
         link.update(extra)
