@@ -293,6 +293,9 @@ def functions(eom, prefix: str, count_parts: bool = False) -> list[Function]:
         Function(f"{prefix}_joint_forces", f"{common}, double *forces",
                  [(f"forces[{k}]", e) for k, (_, e) in enumerate(eom.joint_forces)],
                  "transmission and friction forces of the joint models"),
+        Function(f"{prefix}_frames", f"{common}, double *frames",
+                 [(f"frames[{k}]", e) for k, e in enumerate(eom.frames)],
+                 "per link: collar origin and collar rotation (rows), base frame"),
     ]
 
 

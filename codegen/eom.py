@@ -41,6 +41,7 @@ class EquationsOfMotion:
     points: list  # 3 * npoints
     joint_forces: list = field(default_factory=list)  # (name, expr): Layout.joint_force_names
     reactions: list = field(default_factory=list)  # 6 per link: force, moment at the collar, collar frame
+    frames: list = field(default_factory=list)  # 12 per link: collar origin, then collar rotation (rows), base frame
     seconds: float = 0.0
     notes: dict = field(default_factory=dict)
     # found once per model by needed_defs / symengine_def, shared by every emitted function
@@ -49,14 +50,15 @@ class EquationsOfMotion:
 
     @classmethod
     def assemble(cls, formulation, layout, symbols, builder, links, *, mass_matrix, inertial, inertial_bias,
-                 origins, tip_rotations, kinetic_energy, potential_energy, reactions=(), started=None, notes=None):
+                 origins, collar_rotations, tip_rotations, kinetic_energy, potential_energy, reactions=(),
+                 started=None, notes=None):
         """The equations from a formulation's pieces, the same way for every formulation.
 
         ``inertial`` / ``inertial_bias``: ``dS/dq_ddot`` (inertia minus gravity) of every coordinate
         by name, with the actual accelerations / with the free ones zero; the links'
         elastic and damping forces are added here; ``origins``: base-frame collar and tip
-        origins per link; ``tip_rotations``: base-frame rotation (rows) of each tip frame, which
-        carries the link's named points.
+        origins per link; ``collar_rotations`` / ``tip_rotations``: base-frame rotations (rows) of
+        each collar frame (the ``frames`` output) and tip frame (which carries the named points).
         """
         Q = {}
         for m in links:
@@ -70,10 +72,11 @@ class EquationsOfMotion:
             points += [oT[k] + sum(R[k][j] * r[j] for j in range(3)) for k in range(3)]
         for m in links:
             points += list(m.deflections().values())
+        frames = [e for (oC, _), R in zip(origins, collar_rotations) for e in (*oC, *(x for row in R for x in row))]
         return cls(
             formulation=formulation, layout=layout, symbols=symbols, defs=builder.defs, mass_matrix=mass_matrix,
             forcing=forcing, inverse_dynamics=inverse, kinetic_energy=kinetic_energy,
-            potential_energy=potential_energy, points=points, reactions=list(reactions),
+            potential_energy=potential_energy, points=points, reactions=list(reactions), frames=frames,
             seconds=0.0 if started is None else time.perf_counter() - started, notes=dict(notes or {}),
         )
 

@@ -422,6 +422,7 @@ class GibbsAppell4x4(Mechanism):
         return EquationsOfMotion.assemble(
             self.formulation, self.layout, self.s, self.b, self.links, mass_matrix=self.mass_matrix(pos, Y),
             inertial=tau, inertial_bias=bias, origins=[(translation(TC), translation(TT)) for TC, TT in pos],
+            collar_rotations=[[row[:3] for row in TC[:3]] for TC, _ in pos],
             tip_rotations=[[row[:3] for row in TT[:3]] for _, TT in pos],
             kinetic_energy=T, potential_energy=V, started=t0)
 

@@ -357,7 +357,7 @@ class NewtonEuler(recursion.Recursive3x3):
         T, V = self.energies(vel, pos)
         return EquationsOfMotion.assemble(
             self.formulation, self.layout, self.s, self.b, self.links, mass_matrix=self.mass_matrix(),
-            inertial=tau, inertial_bias=bias, origins=[(oC, oT) for _, oC, _, oT in pos], tip_rotations=[RT for _, _, RT, _ in pos],
+            inertial=tau, inertial_bias=bias, origins=[(oC, oT) for _, oC, _, oT in pos], collar_rotations=[RC for RC, _, _, _ in pos], tip_rotations=[RT for _, _, RT, _ in pos],
             kinetic_energy=T, potential_energy=V, reactions=reactions, started=t0,
             notes={"mass_matrix": self.mass_method})
 

@@ -143,3 +143,19 @@ def test_export_writes_a_c_library_that_make_builds(tmp_path):
     assert again.returncode == 2 and "--force" in again.stderr and "Traceback" not in again.stderr
     missing = run("export", ROOT / "examples" / "two_link_rp.toml")
     assert missing.returncode == 2 and "--c DIR" in missing.stderr and "--fmu" in missing.stderr
+
+
+def test_animate_writes_a_gif_from_a_simulation_or_a_result_csv(tmp_path):
+    spec = ROOT / "examples" / "two_link_rp.toml"
+    r = run("animate", spec, "--out", tmp_path / "a.gif", "--t-end", "0.2", "--frames", "5")
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "a.gif").read_bytes()[:6] in (b"GIF89a", b"GIF87a")
+    sim = run("simulate", spec, "--t-end", "0.2", "--out", tmp_path / "out")
+    assert sim.returncode == 0, sim.stderr
+    r = run("animate", spec, "--csv", tmp_path / "out" / "two_link_rp.csv", "--out", tmp_path / "b.gif",
+            "--frames", "4")
+    assert r.returncode == 0 and "4 frames" in r.stdout, r.stderr
+    for args, words in ((("--out", tmp_path / "a.gif"), "--force"), (("--out", tmp_path / "a.png"), ".gif, .mp4"),
+                        (("--out", tmp_path / "c.gif", "--csv", tmp_path / "none.csv"), "cannot be read")):
+        bad = run("animate", spec, *args)
+        assert bad.returncode == 2 and words in bad.stderr and "Traceback" not in bad.stderr, bad.stderr

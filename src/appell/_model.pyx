@@ -31,6 +31,7 @@ cdef extern from *:
         int nq, npr, np, npoints, ndeflections, neffort, njoint, nlinks;
         const char *metadata;
         void *mass_matrix, *forcing, *rhs, *inverse_dynamics, *energy, *points, *reactions, *joint_forces;
+        void *frames;
         void *id_jacobian, *jacobian, *points_jacobian;
     } appell_model_view;
     """
@@ -46,12 +47,13 @@ cdef extern from *:
         void *points
         void *reactions
         void *joint_forces
+        void *frames
         void *id_jacobian
         void *jacobian
         void *points_jacobian
 
 #: the table layout this module reads (APPELL_MODEL_ABI of the generated headers)
-ABI = 2
+ABI = 3
 
 cdef double _dummy = 0.0
 
@@ -230,6 +232,13 @@ cdef class Compiled:
         cdef const double *px = _in(x, 2 * self.NQ, "x")
         cdef cnp.ndarray out = _out(self.NJOINT)
         (<state_fn>self.m.joint_forces)(t, px, self._pr_of(pr), self._p_of(p), _data(out))
+        return out
+
+    def frames(self, double t, x, pr=None, p=None):
+        """Per link the collar origin and rotation (rows) in the base frame: (nlinks, 12)."""
+        cdef const double *px = _in(x, 2 * self.NQ, "x")
+        cdef cnp.ndarray out = _out(self.NLINKS, 12)
+        (<state_fn>self.m.frames)(t, px, self._pr_of(pr), self._p_of(p), _data(out))
         return out
 
     cdef int _need_jacobian(self) except -1:

@@ -1,4 +1,4 @@
-"""Command line: ``appell build|simulate|info|modes|linearize|sweep|export|bench SPEC``."""
+"""Command line: ``appell build|simulate|info|modes|linearize|sweep|export|animate|bench SPEC``."""
 
 from __future__ import annotations
 
@@ -252,6 +252,44 @@ def cmd_export(args) -> int:
     return 0
 
 
+def cmd_animate(args) -> int:
+    """The arm over time (its beams deformed) as a GIF, MP4 or interactive HTML."""
+    import csv
+
+    import numpy as np
+
+    from .results import Result
+    from .simulate import simulate
+
+    out = Path(args.out)
+    if out.suffix.lower() not in (".gif", ".mp4", ".html"):
+        raise AppellError(f"--out {args.out}: write an animation as .gif, .mp4 or .html")
+    if out.exists() and not args.force:
+        raise AppellError(f"--out {args.out}: exists already; give another file, or --force to overwrite it")
+    spec, model = _load(args)
+    if args.csv:
+        try:
+            with open(args.csv, newline="", encoding="utf-8") as fh:
+                rows = list(csv.DictReader(fh))
+            t = np.array([float(r["t"]) for r in rows])
+            x = np.array([[float(r[n]) for n in model.x_names] for r in rows])
+        except OSError as exc:
+            raise AppellError(f"--csv {args.csv}: cannot be read ({exc.strerror})") from None
+        except (KeyError, ValueError) as exc:
+            raise AppellError(f"--csv {args.csv}: not a result of this model ({exc}); give a CSV that "
+                              "`appell simulate` wrote for this spec") from None
+        result = Result(model, t, x, model.params())
+    else:
+        sim = spec.simulate
+        t_end = args.t_end if args.t_end is not None else sim.t_end
+        _say(f"simulating {t_end:g} s with {sim.method} ...")
+        result = simulate(model, (0.0, t_end), method=sim.method, rtol=sim.rtol, atol=sim.atol, dt=sim.dt,
+                          samples=sim.samples, progress=_say)
+    result.animate(out, exaggerate=args.exaggerate, frames=args.frames)
+    print(f"{model.name}: wrote {out} ({min(args.frames, len(result.t))} frames)")
+    return 0
+
+
 def cmd_bench(args) -> int:
     root = Path.cwd()
     if not (root / "benchmarks" / "__main__.py").exists():
@@ -326,6 +364,14 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--fmu", metavar="OUT.fmu", help="an FMI 2.0 FMU, model exchange and co-simulation")
     p.add_argument("--force", action="store_true", help="write into a non-empty DIR or over OUT.fmu")
     p.set_defaults(fn=cmd_export)
+    p = with_spec("animate", "the arm over time, its beams deformed, as a GIF, MP4 or interactive HTML")
+    p.add_argument("--out", required=True, help="arm.gif, arm.mp4 (needs ffmpeg) or arm.html (needs plotly)")
+    p.add_argument("--csv", help="a result CSV written by `appell simulate` (default: simulate the spec)")
+    p.add_argument("--t-end", type=float, help="end time in s when simulating (default: the spec's)")
+    p.add_argument("--exaggerate", type=float, default=1.0, help="scale of the beams' deflections (default 1)")
+    p.add_argument("--frames", type=int, default=100, help="frames (default 100)")
+    p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
+    p.set_defaults(fn=cmd_animate)
     p = sub.add_parser("bench", help="run the benchmark suite (from a source checkout)")
     p.add_argument("--quick", action="store_true")
     p.add_argument("--out", default="bench-out")

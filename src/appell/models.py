@@ -482,6 +482,14 @@ class Model:
 
         return linearize(self, t, x, u, p, outputs)
 
+    def shape(self, t, x, p=None, n=20, exaggerate=1.0) -> dict:
+        """Base-frame points along every section of every link (``"<link>.front"``, ``"<link>.tail"``:
+        ``(n, 3)`` from the collar out), the beams deformed as the model has them (deflections and
+        foreshortening times ``exaggerate``); see :mod:`appell.drawing`."""
+        from .drawing import shape
+
+        return shape(self, t, x, p, n, exaggerate)
+
     def input_profile(self, name):
         return self._inputs[self.q_names.index(name)]
 

@@ -138,6 +138,12 @@ class Result:
             self._cache["efforts"] = np.array(rows)
         return self._cache["efforts"]
 
+    def animate(self, path, n=20, exaggerate=1.0, frames=100, fps=20, title=None):
+        """The arm over time as ``.gif``, ``.mp4`` or an interactive ``.html`` (see :func:`appell.drawing.animate`)."""
+        from .drawing import animate
+
+        return animate(self, path, n, exaggerate, frames, fps, title)
+
     def to_csv(self, path, points=True):
         """Write time, states, prescribed coordinates, energies, efforts (``<coordinate>.effort``:
         applied input on a free coordinate, drive force or torque on a prescribed one), actuator
