@@ -426,8 +426,9 @@ cdef class Drive:
                 f"|state| {v:.3g}: the integration has most likely diverged; use a stiff "
                 "method (radau5, Radau, LSODA) or tighter tolerances")
         if code == E_STEP:
-            raise FloatingPointError(f"{self.err_method}: the step size became too small at t={t:.6g}; the model "
-                                     "is stiff or has diverged: use method='radau5' or 'LSODA'")
+            advice = ("the model has most likely diverged or left its valid range there" if self.err_method == "radau5"
+                      else "the model is stiff or has diverged: use method='radau5' or 'LSODA'")
+            raise FloatingPointError(f"{self.err_method}: the step size became too small at t={t:.6g}; {advice}")
         if code == E_SINGULAR:
             raise FloatingPointError(f"{self.err_method}: the Newton matrix is singular at t={t:.6g}; the model has "
                                      "most likely diverged there")
