@@ -194,7 +194,7 @@ def part_exudyn(modes=(2, 4, 6)):
     ref, coarse = stored["histories"]["reference"], stored["coarsest"]
     t_ref, v_ref = np.asarray(ref["t"]), np.asarray(ref["tip_v"])
     peak = float(np.max(np.abs(v_ref)))
-    rows = []
+    rows, histories = [], {}
     for n in modes:
         d = krb_beam().to_dict()
         d["name"] = f"krb_spinup_{n}"
@@ -206,6 +206,7 @@ def part_exudyn(modes=(2, 4, 6)):
         r = appell.simulate(model, (0.0, 30.0), method="dopri5", rtol=1e-8, atol=1e-11, t_eval=t_ref)
         sim_s = time.perf_counter() - start
         v = r.points()["beam.tip_v"]
+        histories[f"appell, {n} modes"] = v.tolist()
         rows.append({"tool": f"appell, {n} modes (dopri5 in C)", "build_s": build_s, "run_s": sim_s,
                      "total_s": build_s + sim_s, "peak_v": float(v[np.argmax(np.abs(v))]),
                      "max_dev_pct_of_peak": float(np.max(np.abs(v - v_ref)) / peak * 100)})
@@ -219,7 +220,32 @@ def part_exudyn(modes=(2, 4, 6)):
                      "max_dev_pct_of_peak": float(np.max(np.abs(e["tip_v"] - v_ref)) / peak * 100)})
     except ImportError as exc:
         rows.append({"tool": "Exudyn", "status": f"not available: {exc}"})
+    _plot_krb(t_ref, v_ref, histories, ROOT / "docs" / "krb_spinup.png")
     return {"reference": stored["reference"], "rows": rows}
+
+
+def _plot_krb(t, reference, histories, path):
+    """The spin-up's tip deflection: Exudyn's converged history and appell's, and their differences."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    top.plot(t, reference, "k", lw=2.5, label="Exudyn ANCF, converged (32 el., 1.25 ms)")
+    peak = np.max(np.abs(reference))
+    for label, v in histories.items():
+        v = np.asarray(v)
+        top.plot(t, v, lw=1.2, label=label)
+        bottom.plot(t, (v - reference) / peak * 100, lw=1.2, label=label)
+    top.set(ylabel="in-plane tip deflection (m)", title="Kane-Ryan-Banerjee spin-up: 10 m beam, 150 rad in 30 s")
+    bottom.set(xlabel="t (s)", ylabel="appell - Exudyn (% of peak)")
+    top.legend(fontsize=8)
+    bottom.grid(alpha=0.3)
+    fig.tight_layout()
+    path.parent.mkdir(exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def part_sweep(n_runs=1000, t_end=0.5):
