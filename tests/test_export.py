@@ -45,12 +45,13 @@ def test_the_exported_program_runs_the_spec_as_simulate_does(tmp_path, example):
     model = appell.build(spec)
     from appell.models import module_name
 
-    module = module_name(spec)
+    module = module_name(spec, jacobian=True)  # the export carries the derivatives
     written = appell.export.export_c(model, tmp_path / "c")
     assert {p.name for p in written} >= {"main.c", "Makefile", "CMakeLists.txt", f"{module}.h", "appell_runtime.c"}
     builders = [_build_make, _build_cmake] if CMAKE or os.environ.get("CI") else [_build_make]
     sim = spec.simulate
-    ref = appell.simulate(model, (0.0, sim.t_end), method="dopri5", rtol=sim.rtol, atol=sim.atol,
+    method = "radau5" if str(sim.method).lower() in ("radau", "bdf", "lsoda", "radau5") else "dopri5"
+    ref = appell.simulate(model, (0.0, sim.t_end), method=method, rtol=sim.rtol, atol=sim.atol,
                           samples=sim.samples)
     drive = model.drive()
     s0 = np.concatenate([model.x0, np.zeros(drive.nz)])

@@ -74,3 +74,34 @@ def test_the_korayem_fmu_with_its_pid_drives_in_co_simulation(tmp_path):
     assert np.max(np.abs(cs["upper.tip_v"] - ref.points()["upper.tip_v"])) < 1e-10
     with pytest.raises(appell.AppellError, match="--force"):
         appell.fmu.export_fmu(model, path)
+
+
+def test_directional_derivatives_are_the_analytic_jacobian(tmp_path):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Model
+
+    model = appell.build(EXAMPLES / "korayem2017_two_link.toml")
+    path = appell.fmu.export_fmu(model, tmp_path / "k.fmu")
+    md = read_model_description(str(path))
+    assert md.modelExchange.providesDirectionalDerivative
+    fmu = FMU2Model(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier=md.modelExchange.modelIdentifier,
+                    instanceName="jac")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    drive = model.build_jacobian() and model.drive()
+    n = 2 * len(model.q_names) + drive.nz
+    rng = np.random.default_rng(5)
+    s = np.concatenate([model.x0, np.zeros(drive.nz)]) + 0.01 * rng.standard_normal(n)
+    fmu.setTime(0.3)
+    import ctypes
+
+    fmu.setContinuousStates((ctypes.c_double * n)(*s), n)
+    dv = rng.standard_normal(n)
+    dz = np.array(fmu.getDirectionalDerivative(vUnknown_ref=list(range(n, 2 * n)), vKnown_ref=list(range(n)),
+                                               dvKnown=dv.tolist()))
+    want = drive.jacobian(0.3, s) @ dv
+    fmu.terminate()
+    fmu.freeInstance()
+    assert np.max(np.abs(dz - want)) <= 1e-10 * np.max(np.abs(want))

@@ -2,13 +2,15 @@
 
 ``appell export SPEC --c DIR`` (or :func:`export_c`) writes into ``DIR``:
 
-* the model's generated C and header (``<model>.c``, ``<model>_part*.c``, ``<model>.h``);
+* the model's generated C and header, with its analytic derivatives (``<model>.c``, ``<model>_part*.c``,
+  ``<model>.h``);
 * ``appell_runtime.c/.h`` (the integrators rk4 and dopri5 and the profiles: the same file appell's
   Python drive runs) and ``appell_driver.c/.h`` (prescribed profiles, input profiles and PD/PID
   controllers around the model's rhs);
 * ``<model>_setup.c/.h``: the spec's numbers (parameters, initial state, profiles, controllers, the
   run's end time, tolerances and samples) as C arrays;
-* ``main.c``: integrates the spec's run with dopri5 (or rk4 when the spec's method is rk4) and prints
+* ``main.c``: integrates the spec's run with dopri5 (rk4 when the spec's method is rk4, radau5 with the
+  model's analytic Jacobian when it is an implicit one) and prints
   ``t`` and the state as CSV (``./<model> rhs`` prints the rhs at the initial state instead);
 * ``Makefile`` and ``CMakeLists.txt``.
 
@@ -22,6 +24,8 @@ from pathlib import Path
 from .errors import AppellError
 
 RUNTIME = Path(__file__).resolve().parent / "runtime"
+#: the spec's method -> the standalone program's integrator (0 dopri5, 1 rk4, 2 radau5 for the implicit ones)
+C_METHOD = {"rk4": 1, "radau5": 2, "radau": 2, "bdf": 2, "lsoda": 2}
 
 _MAIN = """/* main.c -- the spec's run of ${module}, in C: written by `appell export --c`. */
 #include <stdio.h>
@@ -35,10 +39,14 @@ _MAIN = """/* main.c -- the spec's run of ${module}, in C: written by `appell ex
 int main(int argc, char **argv)
 {
     enum { NQ = ${PREFIX}_NQ, NPR = ${PREFIX}_NPR, N = 2 * ${PREFIX}_NQ + SETUP_NZ };
-    double pr[3 * NPR + 1], u[NQ + 1], err[SETUP_NC + 1], s[N], work[9 * N], out[SETUP_SAMPLES * N], te[SETUP_SAMPLES];
+    static double work[2 * N * N + 23 * N], cwork[2 * (N * N + N)], jwork[APPELL_DRIVE_JWORK(NQ, SETUP_NZ)];
+    static double out[SETUP_SAMPLES * N];
+    static int iwork[2 * N];
+    double pr[3 * NPR + 1], u[NQ + 1], err[SETUP_NC + 1], s[N], te[SETUP_SAMPLES];
     appell_drive drive = {&${module}_model, setup_p, setup_kind, setup_offset, setup_data, SETUP_NC,
                           setup_measure, setup_act, setup_zslot, setup_kp, setup_ki, setup_kd, pr, u, err, 0,
-                          NULL};
+                          NULL, jwork};
+    appell_implicit_counts icounts;
     appell_system sys = appell_drive_system(&drive, SETUP_NZ);
     appell_counts counts;
     int rc;
@@ -50,9 +58,12 @@ int main(int argc, char **argv)
     }
     for (int k = 0; k < SETUP_SAMPLES; ++k) te[k] = SETUP_T_END * k / (SETUP_SAMPLES - 1);
     te[SETUP_SAMPLES - 1] = SETUP_T_END;
-    if (SETUP_RK4) {
+    if (SETUP_METHOD == 1) { /* rk4 */
         long steps = (long)(SETUP_T_END / SETUP_DT - 1e-9) + 1;
         rc = appell_rk4(&sys, 0.0, SETUP_T_END, SETUP_DT, steps, te, SETUP_SAMPLES, s, work, out, &counts);
+    } else if (SETUP_METHOD == 2) { /* radau5, the model's analytic Jacobian */
+        rc = appell_radau5(&sys, appell_drive_jacobian, 0.0, SETUP_T_END, s, SETUP_RTOL, setup_atol, te,
+                           SETUP_SAMPLES, 1e300, 0.0, 0, work, cwork, iwork, out, &counts, &icounts);
     } else {
         rc = appell_dopri5(&sys, 0.0, SETUP_T_END, s, SETUP_RTOL, setup_atol, te, SETUP_SAMPLES, 1e300, 0.0,
                            0, work, out, &counts);
@@ -113,7 +124,7 @@ def _setup(model, module, drive):
     sim = model.spec.simulate
     nz = max([z for z in drive["zslot"] if z >= 0], default=-1) + 1
     names = list(model.x_names) + [f"pid{k}_integral" for k in range(nz)]
-    rk4 = isinstance(sim.method, str) and sim.method.lower() == "rk4"
+    method = C_METHOD.get(str(sim.method).lower(), 0)
     n = len(names)
     atol = [float(sim.atol)] * n
     x0 = list(model.x0) + [0.0] * nz
@@ -123,7 +134,7 @@ def _setup(model, module, drive):
         f"#ifndef {module.upper()}_SETUP_H", f"#define {module.upper()}_SETUP_H",
         f"#define SETUP_NZ {nz}", f"#define SETUP_NC {nc}", f"#define SETUP_SAMPLES {int(sim.samples)}",
         f"#define SETUP_T_END {float(sim.t_end)!r}", f"#define SETUP_RTOL {float(sim.rtol)!r}",
-        f"#define SETUP_DT {float(sim.dt or 1e-3)!r}", f"#define SETUP_RK4 {int(rk4)}",
+        f"#define SETUP_DT {float(sim.dt or 1e-3)!r}", f"#define SETUP_METHOD {method}",
         "extern const double setup_p[], setup_s0[], setup_atol[], setup_data[], setup_kp[], setup_ki[], setup_kd[];",
         "extern const int setup_kind[], setup_offset[], setup_measure[], setup_act[], setup_zslot[];",
         "extern const char *const setup_names[];", "#endif", ""])
@@ -164,8 +175,8 @@ def export_c(model, directory, force=False, progress=None) -> list[Path]:
     if directory.exists() and any(directory.iterdir()) and not force:
         raise AppellError(f"--c {directory}: is not empty; give a new directory, or --force to write into it")
     directory.mkdir(parents=True, exist_ok=True)
-    module = module_name(model.spec, model.formulation)
-    files, _ = generate_sources(model.spec, model.formulation, progress)
+    module = module_name(model.spec, model.formulation, jacobian=True)
+    files, _ = generate_sources(model.spec, model.formulation, progress, jacobian=True)
     header, source = _setup(model, module, drive)
     files = dict(files)
     files[f"{module}_setup.h"] = header

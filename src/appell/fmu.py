@@ -44,7 +44,7 @@ static const int input_q[NU + 1] = {${input_q}};
 typedef struct {
     appell_drive d;
     double p[NP + 1], pr[3 * NPR + 1], u[NQ + 1], err[SETUP_NC + 1], uext[NQ + 1], uin[NU + 1];
-    double s[N], ds[N], out[NOUT + 1], work[9 * N], time;
+    double s[N], ds[N], out[NOUT + 1], work[9 * N], jwork[APPELL_DRIVE_JWORK(NQ, SETUP_NZ)], J[N * N], time;
     int dirty, failed;
     fmi2CallbackFunctions cb;
     char name[64];
@@ -88,7 +88,8 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     memcpy(c->p, setup_p, sizeof(double) * NP);
     memcpy(c->s, setup_s0, sizeof(double) * N);
     appell_drive d = {&${module}_model, c->p, setup_kind, setup_offset, setup_data, SETUP_NC, setup_measure,
-                      setup_act, setup_zslot, setup_kp, setup_ki, setup_kd, c->pr, c->u, c->err, 0, c->uext};
+                      setup_act, setup_zslot, setup_kp, setup_ki, setup_kd, c->pr, c->u, c->err, 0, c->uext,
+                      c->jwork};
     c->d = d;
     c->dirty = 1;
     return c;
@@ -186,9 +187,32 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], 
 { (void)c; (void)s; (void)b; (void)n; return fmi2Error; }
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s)
 { (void)c; (void)b; (void)n; (void)s; return fmi2Error; }
-fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
-                                        const fmi2ValueReference z[], size_t nz, const fmi2Real dv[], fmi2Real dz[])
-{ (void)c; (void)u; (void)nu; (void)z; (void)nz; (void)dv; (void)dz; return fmi2Error; }
+/* derivatives (unknowns) by states (knowns), from the model's analytic Jacobian */
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueReference z[], size_t nz,
+                                        const fmi2ValueReference v[], size_t nv, const fmi2Real dv[], fmi2Real dz[])
+{
+    Instance *c = (Instance *)comp;
+    if (appell_drive_jacobian(&c->d, c->time, c->s, c->J)) {
+        log_error(c, "fmi2GetDirectionalDerivative: the Jacobian cannot be formed here");
+        return fmi2Error;
+    }
+    for (size_t i = 0; i < nz; ++i) {
+        if (z[i] < VR_DER || z[i] >= VR_PARAM) {
+            log_error(c, "fmi2GetDirectionalDerivative: the unknowns must be state derivatives");
+            return fmi2Error;
+        }
+        double acc = 0.0;
+        for (size_t k = 0; k < nv; ++k) {
+            if (v[k] >= VR_DER) {
+                log_error(c, "fmi2GetDirectionalDerivative: the knowns must be states");
+                return fmi2Error;
+            }
+            acc += c->J[(z[i] - VR_DER) * N + v[k]] * dv[k];
+        }
+        dz[i] = acc;
+    }
+    return fmi2OK;
+}
 
 /* model exchange */
 fmi2Status fmi2EnterEventMode(fmi2Component c) { (void)c; return fmi2OK; }
@@ -335,7 +359,8 @@ def _description(model, module, guid, nz, inputs, outputs):
 <fmiModelDescription fmiVersion="2.0" modelName="{model.name}" guid="{guid}"
     description="{model.name}: appell model ({model.formulation}), derived and compiled by appell"
     generationTool="appell" variableNamingConvention="flat" numberOfEventIndicators="0">
-  <ModelExchange modelIdentifier="{module}" canNotUseMemoryManagementFunctions="true"/>
+  <ModelExchange modelIdentifier="{module}" canNotUseMemoryManagementFunctions="true"
+      providesDirectionalDerivative="true"/>
   <CoSimulation modelIdentifier="{module}" canHandleVariableCommunicationStepSize="true"
       canNotUseMemoryManagementFunctions="true"/>
   <DefaultExperiment startTime="0.0" stopTime="{float(sim.t_end)!r}" tolerance="{float(sim.rtol)!r}"/>
@@ -373,7 +398,7 @@ def export_fmu(model, path, force=False, progress=None) -> Path:
     prog, cc = find_c_compiler()
     if cc is None:
         raise AppellError(f"export --fmu needs a C compiler ({prog!r} is not on PATH); install gcc or set CC")
-    module = module_name(model.spec, model.formulation)
+    module = module_name(model.spec, model.formulation, jacobian=True)
     guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "appell:" + model_id(model.spec, model.formulation))) + "}"
     inputs = input_names(model)
     input_q = [model.q_names.index(model._input_target(n)) for n in inputs]
