@@ -29,6 +29,8 @@ differentiate an order of magnitude faster than sympy's.
 
 from __future__ import annotations
 
+import functools
+
 import symengine as se
 
 from .printer import to_symengine
@@ -39,6 +41,18 @@ _ZERO, _ONE, _HALF = se.Integer(0), se.Integer(1), se.Rational(1, 2)
 def _step(z):
     """1 for ``z > 0``, 0 for ``z < 0``, 1/2 at 0, branch-free."""
     return _HALF * (_ONE + se.sign(z))
+
+
+_Z = se.Symbol("_appell_z")
+
+
+@functools.lru_cache(maxsize=None)
+def _outer(func):
+    """``f'(z)`` of a one-argument function, found once per function."""
+    outer = func(_Z).diff(_Z)
+    if "Derivative" in str(outer):
+        raise NotImplementedError(f"no derivative rule for {func}")
+    return outer
 
 
 class _Partial:
@@ -94,11 +108,7 @@ class _Partial:
             return (x * self(y) - y * self(x)) / (x**2 + y**2)
         if len(e.args) == 1:
             a = e.args[0]
-            z = se.Symbol("_appell_z")
-            outer = e.func(z).diff(z)
-            if "Derivative" in str(outer):
-                raise NotImplementedError(f"no derivative rule for {name}")
-            return outer.subs({z: a}) * self(a)
+            return _outer(e.func).subs({_Z: a}) * self(a)
         raise NotImplementedError(f"no derivative rule for {name}: {e}")
 
 
@@ -111,7 +121,7 @@ def forward_derivatives(eom, outputs, directions, prefix="D"):
     by its derivative intermediates), ``jac[i][j]`` the derivative of output ``i`` along
     direction ``j`` (symengine, in those intermediates).
     """
-    exprs = [sp_expr for sp_expr in outputs]
+    exprs = list(outputs)
     needed = eom.needed_defs(exprs)
     dirs = [se.Symbol(d.name) for d in directions]
     seed = {d: {j: _ONE} for j, d in enumerate(dirs)}

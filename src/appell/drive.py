@@ -84,6 +84,11 @@ def pack(model, inputs=None, controllers=None) -> dict:
                 ct_motor=ct_motor)
 
 
+def integral_count(packed: dict) -> int:
+    """The PID integral states of a packed drive (:func:`pack`)."""
+    return sum(1 for z in packed["zslot"] if z >= 0)
+
+
 def make_drive(model, p=None, inputs=None, controllers=None):
     """A :class:`appell._drive.Drive` for ``model`` with parameters ``p``.
 
@@ -105,4 +110,4 @@ def make_drive(model, p=None, inputs=None, controllers=None):
     return drive
 
 
-__all__ = ["make_drive", "pack", "pack_profile"]
+__all__ = ["integral_count", "make_drive", "pack", "pack_profile"]

@@ -121,8 +121,10 @@ def _c_array(ctype, name, values):
 
 def _setup(model, module, drive):
     """``(header, source)`` of the spec's numbers."""
+    from .drive import integral_count
+
     sim = model.spec.simulate
-    nz = max([z for z in drive["zslot"] if z >= 0], default=-1) + 1
+    nz = integral_count(drive)
     names = list(model.x_names) + [f"pid{k}_integral" for k in range(nz)]
     method = C_METHOD.get(str(sim.method).lower(), 0)
     n = len(names)

@@ -384,6 +384,7 @@ def _description(model, module, guid, nz, inputs, outputs):
 
 def export_fmu(model, path, force=False, progress=None) -> Path:
     """``model`` as an FMI 2.0 FMU (model exchange and co-simulation) at ``path`` (see the module docstring)."""
+    from .drive import integral_count, pack
     from .export import export_c
     from .extensions import find_c_compiler
     from .linear import input_names
@@ -411,7 +412,7 @@ def export_fmu(model, path, force=False, progress=None) -> Path:
             (src / name).unlink()
         for header in headers.glob("fmi2*.h"):
             shutil.copy(header, src / header.name)
-        drive_nz = sum(1 for c in model.spec.controllers if c.law == "pid")
+        drive_nz = integral_count(pack(model))
         (src / "fmu.c").write_text(string.Template(_WRAPPER).substitute(
             module=module, PREFIX=module.upper(), guid=guid, nu=len(inputs),
             input_q=", ".join(map(str, input_q)) or "0"), encoding="utf-8")

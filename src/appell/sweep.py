@@ -111,7 +111,7 @@ def _output_layout(model, outputs):
 
 def _extract(model, result, layout, ntime):
     """The outputs of one result, NaN-padded to ``ntime`` samples."""
-    n = len(result.t)
+    n = 0 if result is None else len(result.t)
     out = {}
     need_points = any(kind in ("pt", "def") for _, kind, _ in layout)
     pts = result.points() if need_points and n else {}
@@ -151,14 +151,10 @@ def run_rows(model, names, rows, t_span, t_eval, method, options, layout):
             # the run's own failure (it diverged, left its collar, or its parameters are out of bounds);
             # any other error is a mistake in the sweep's arguments and stops it
             partial = getattr(exc, "result", None)
-            outputs = _extract(model, partial if partial is not None else _Empty(), layout, len(t_eval))
+            outputs = _extract(model, partial, layout, len(t_eval))
             outputs.update(seconds=np.nan, nfev=-1)
             done.append((FAILED, str(exc), outputs))
     return done
-
-
-class _Empty:
-    t = np.zeros(0)
 
 
 def _chunk_task(payload):
@@ -204,11 +200,8 @@ def sweep(model, params, t_span, *, outputs=None, method="dopri5", n_jobs=None, 
     first = run_rows(model, names, values[:1], t_span, t_eval, method, options, layout)[0]
     options = dict(options)
     sink = _Sink(xr, model, names, values, t_eval, layout, out, chunk, method)
-    sink.put(0, first)
     bar = _bar(progress, nrun)
-    bar.update(1)
-    if first[0] != OK:
-        sink.failures += 1
+    sink.take(0, [first], bar)
     starts = list(range(1, nrun, chunk)) if client is not None else []
     try:
         if client is not None:
@@ -250,13 +243,7 @@ def _threads(model, names, values, t_span, t_eval, method, options, layout, sink
         while pending:
             finished, _ = wait(list(pending), return_when=FIRST_COMPLETED)
             for fut in finished:
-                a = pending.pop(fut)
-                for k, res in enumerate(fut.result()):
-                    sink.put(a + k, res)
-                    if res[0] != OK:
-                        sink.failures += 1
-                bar.update(len(fut.result()))
-                bar.set_postfix(failed=sink.failures)
+                sink.take(pending.pop(fut), fut.result(), bar)
                 submit()
 
 
@@ -269,14 +256,7 @@ def _distributed(client, model, names, values, starts, chunk, t_span, t_eval, me
         payload = (model, names, values[a:b], t_span, t_eval, method, options, outputs)
         futures[client.submit(_chunk_task, payload, pure=False)] = a
     for fut in as_completed(list(futures)):
-        a = futures[fut]
-        results = fut.result()
-        for k, res in enumerate(results):
-            sink.put(a + k, res)
-            if res[0] != OK:
-                sink.failures += 1
-        bar.update(len(results))
-        bar.set_postfix(failed=sink.failures)
+        sink.take(futures[fut], fut.result(), bar)
 
 
 def _bar(progress, total):
@@ -350,6 +330,14 @@ class _Sink:
         if any(k == "pt" for _, k, _ in self.layout):
             ds = ds.assign_coords(axis=["x", "y", "z"])
         return ds
+
+    def take(self, start, results, bar):
+        """Runs ``start, start + 1, ...`` finished: stored, failures counted, the bar moved on."""
+        for k, res in enumerate(results):
+            self.put(start + k, res)
+            self.failures += res[0] != OK
+        bar.update(len(results))
+        bar.set_postfix(failed=self.failures)
 
     def put(self, row, result):
         status, message, outputs = result
