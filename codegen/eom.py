@@ -56,7 +56,8 @@ class EquationsOfMotion:
 
         ``inertial`` / ``inertial_bias``: ``dS/dq_ddot`` (inertia minus gravity) of every coordinate
         by name, with the actual accelerations / with the free ones zero; the links'
-        elastic and damping forces are added here; ``origins``: base-frame collar and tip
+        elastic and damping forces are added here, and the foreshortening is truncated at second order
+        where a link asks for it (:mod:`.truncation`); ``origins``: base-frame collar and tip
         origins per link; ``collar_rotations`` / ``tip_rotations``: base-frame rotations (rows) of
         each collar frame (the ``frames`` output) and tip frame (which carries the named points).
         """
@@ -73,12 +74,14 @@ class EquationsOfMotion:
         for m in links:
             points += list(m.deflections().values())
         frames = [e for (oC, _), R in zip(origins, collar_rotations) for e in (*oC, *(x for row in R for x in row))]
-        return cls(
+        from .truncation import truncate
+
+        return truncate(cls(
             formulation=formulation, layout=layout, symbols=symbols, defs=builder.defs, mass_matrix=mass_matrix,
             forcing=forcing, inverse_dynamics=inverse, kinetic_energy=kinetic_energy,
             potential_energy=potential_energy, points=points, reactions=list(reactions), frames=frames,
             seconds=0.0 if started is None else time.perf_counter() - started, notes=dict(notes or {}),
-        )
+        ))
 
     @property
     def param_names(self):

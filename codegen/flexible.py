@@ -8,7 +8,8 @@ frame turned by pi about z for the tail) a material point at arc length
 ``x = xi l`` from the clamp sits at
 
     r(xi) = (xi l + u_f, sum_j phi_j(xi) a_j, sum_j phi_j(xi) b_j),
-    u_f   = -1/(2 l) sum_jk (a_j a_k + b_j b_k) H_jk(xi)      (geometric stiffening, optional),
+    u_f   = -1/(2 l) sum_jk (a_j a_k + b_j b_k) H_jk(xi)      (geometric stiffening, optional;
+                                                              kept to second order: .truncation),
 
 and, with rotary inertia, its cross-section carries the directors
 ``e_y = (-psi_v, 1, 0)`` and ``e_z = (-psi_w, 0, 1)`` (``psi = v'`` for
@@ -31,6 +32,7 @@ import sympy as sp
 from .fields import ONE, Field, ShapeIntegrals, basis, cross, cross_const, diff, dot, material_derivative, outer_sym
 from .links import LinkModel
 from .spatial import SpatialInertia, Wrench
+from .truncation import EPSILON
 from .vectors import ZERO, ZERO3, add, matTvec
 
 
@@ -93,12 +95,13 @@ class Section:
         # centreline, section frame
         x = Field({basis(1): (l, 0, 0)})
         if link.stiffening:
+            mark = EPSILON if link.stiffening == "second-order" else 1  # see .truncation
             terms = {}
             for plane in (v, w):
                 for j, cj in plane:
                     for k, ck in plane:
                         b = basis(0, ("H", min(j, k), max(j, k)))
-                        terms[b] = terms.get(b, 0) - cj * ck / (2 * l)
+                        terms[b] = terms.get(b, 0) - mark * cj * ck / (2 * l)
             x = x + Field({b: (c, 0, 0) for b, c in terms.items()})
         y = Field({basis(0, ("phi", j, 0)): (0, cj, 0) for j, cj in v})
         z = Field({basis(0, ("phi", j, 0)): (0, 0, cj) for j, cj in w})

@@ -74,7 +74,9 @@ def test_cut_and_whole_agree_to_round_off(pair):
     rng = np.random.default_rng(3)
     nq = len(a.q_names)
     for _ in range(5):
-        x = np.concatenate([rng.uniform(-1, 1, nq) * 0.2, rng.uniform(-1, 1, nq)])
+        # joints 0.2, modal coordinates 0.001 (tip deflections up to 1 % of the front)
+        scale = np.array([0.001 if n.split(".")[1][0] in "vwt" else 0.2 for n in a.q_names])
+        x = np.concatenate([rng.uniform(-1, 1, nq) * scale, rng.uniform(-1, 1, nq)])
         qdd = rng.uniform(-1, 1, nq)
         for fn in (lambda m: m.rhs(0.1, x), lambda m: m.mass_matrix(0.1, x), lambda m: m.forcing(0.1, x),
                    lambda m: m.inverse_dynamics(0.1, x[:nq], x[nq:], qdd), lambda m: np.array(m.energy(0.1, x)),

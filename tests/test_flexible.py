@@ -492,13 +492,24 @@ def test_power_balance_with_damping(build_model, case):
 # --------------------------------------------------------------------------
 
 
+@pytest.mark.parametrize("stiffening, modal", [("second-order", 0.002), ("exact-map", 0.02)])
 @pytest.mark.parametrize("which", ["rp", "rp+hand"])
-def test_mass_matrix_symmetric_positive_definite(build_model, which):
-    model = build_model(rp_spec(True, second=(which == "rp+hand")))
+def test_mass_matrix_symmetric_positive_definite(build_model, which, stiffening, modal):
+    """Symmetric, positive definite and ``T = qd M qd / 2``. The exact map's mass matrix is a Gram matrix
+    at every deformation (tip deflections here up to the section's length); the second-order one is
+    the Gram matrix of the linear fields plus the foreshortening's second-order terms, asked here for
+    tip deflections up to 10 % of the section (it is indefinite from about 25 %: see DESIGN.md)."""
+    spec = rp_spec(True, second=(which == "rp+hand"))
+    for link in spec.links[:1]:
+        link.stiffening = stiffening
+    spec.name += "_" + stiffening.replace("-", "_")
+    model = build_model(spec)
     rng = np.random.default_rng(31)
-    worst = 0.0
+    worst, largest = 0.0, 0.0
     for _ in range(30):
-        x = random_flexible_state(rng, model)
+        x = random_flexible_state(rng, model, modal=modal)
+        points, l = model.points(0.0, x), 0.7 + x[model.q_names.index("arm.eta")]
+        largest = max(largest, abs(points["arm.tip_v"]) / l, abs(points["arm.tip_w"]) / l)
         M = model.mass_matrix(0.0, x)
         worst = max(worst, np.abs(M - M.T).max() / np.abs(M).max())
         lam = np.linalg.eigvalsh(0.5 * (M + M.T))
@@ -507,6 +518,7 @@ def test_mass_matrix_symmetric_positive_definite(build_model, which):
         T, _ = model.energy(0.0, x)
         assert rel_err(T, 0.5 * x[len(M):] @ M @ x[len(M):]) < 1e-11
     assert worst < 1e-13
+    assert largest > (0.05 if stiffening == "second-order" else 0.5)  # the states do deform the beam
 
 
 def _compare_lambdified(model, spec, states, times, p):

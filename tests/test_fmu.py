@@ -93,7 +93,9 @@ def test_directional_derivatives_are_the_analytic_jacobian(tmp_path):
     drive = model.build_jacobian() and model.drive()
     n = 2 * len(model.q_names) + drive.nz
     rng = np.random.default_rng(5)
-    s = np.concatenate([model.x0, np.zeros(drive.nz)]) + 0.01 * rng.standard_normal(n)
+    modal = np.array([n.split(".")[1][0] in "vwt" for n in model.x_names] + [False] * drive.nz)
+    # 0.01 on joints and rates, 5e-4 on the modal coordinates (tips deflect about a millimetre)
+    s = np.concatenate([model.x0, np.zeros(drive.nz)]) + np.where(modal, 5e-4, 0.01) * rng.standard_normal(n)
     fmu.setTime(0.3)
     import ctypes
 

@@ -55,10 +55,12 @@ def test_rigid_chain_jacobian_equals_central_differences(build_model, joints):
         assert matrix_err(J, central(lambda y: model.rhs(0.0, y, p), x)) < 1e-6
 
 
-def _flexible_state(model, rng, scale=0.05):
+def _flexible_state(model, rng, scale=0.05, modal=0.01):
+    """Joint states ``scale`` and modal ones ``scale * modal`` around the start (Korayem's tips deflect
+    0.3-2 mm here, a few times what its run reaches)."""
     x = model.x0.copy()
     x += scale * rng.standard_normal(len(x)) * np.where([("." in n and n.split(".")[1][0] in "vwt")
-                                                        for n in model.x_names], 0.05, 1.0)
+                                                        for n in model.x_names], modal, 1.0)
     return x
 
 
@@ -72,7 +74,9 @@ def test_flexible_and_preset_jacobians_equal_central_differences(build_model, ex
     for t in (0.05, 0.3):
         x = _flexible_state(model, rng)
         J = model.jacobian(t, x)
-        assert matrix_err(J, central(lambda y: model.rhs(t, y), x)) < 1e-6, (example, t)
+        # step 1e-7: Korayem's near-massless joint-side hub makes the rhs curve fast (the error of
+        # differences at 1e-5 / 1e-6 / 1e-7 is 3.5e-4 / 3.5e-6 / 2.9e-8: their own h^2)
+        assert matrix_err(J, central(lambda y: model.rhs(t, y), x, step=1e-7)) < 1e-6, (example, t)
 
 
 def test_timoshenko_link_with_flexible_tail_and_stiffening(build_model):

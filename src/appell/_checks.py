@@ -135,6 +135,24 @@ class Boolean:
 
 
 @dataclass(frozen=True)
+class Switch:
+    """``false``, ``true`` (which means the word ``on``) or one of ``choices``: read as ``False`` or a word."""
+
+    choices: tuple[str, ...]
+    on: str
+    default: Any = REQUIRED
+
+    def read(self, problems: Problems, value: Any, path: str) -> Any:
+        if isinstance(value, (bool, np.bool_)):
+            return self.on if value else False
+        if isinstance(value, str) and value in self.choices:
+            return value
+        problems.add(path, f"{show(value)} is not allowed{_did_you_mean(value, self.choices)}",
+                     f"write false, true (= {self.on!r}) or one of {_quoted(self.choices)}")
+        return INVALID
+
+
+@dataclass(frozen=True)
 class Vector:
     """A fixed-length list of finite numbers, stored as a tuple of floats."""
 

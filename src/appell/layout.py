@@ -144,7 +144,7 @@ def _flexible_topology(link) -> dict:
         "modes": link.modes,
         "tail": link.tail,
         "rotary_inertia": bool(link.rotary_inertia or link.beam == "timoshenko"),
-        "stiffening": bool(link.stiffening),
+        "stiffening": link.stiffening or False,
     }
 
 

@@ -38,6 +38,7 @@ from appell._checks import (
     Integer,
     Number,
     Problems,
+    Switch,
     Using,
     Vector,
     is_sequence,
@@ -72,6 +73,10 @@ JOINTS = ("R", "P", "RP", "fixed")
 MODES = ("free", "prescribed", "locked")
 BEAMS = ("rigid", "euler-bernoulli", "timoshenko")
 TAILS = ("none", "rigid", "flexible")
+#: geometric stiffening of a flexible link (``true`` is the first): the Gibbs function and potential
+#: truncated consistently at second order in the deformation, or the foreshortening map kept exact
+#: (inertial nonlinearity of every order, linear curvature: consistent at no order)
+STIFFENING = ("second-order", "exact-map")
 
 _ZERO3 = (0.0, 0.0, 0.0)
 _ZERO6 = (0.0,) * 6
@@ -304,7 +309,7 @@ class Link:
     modes: int = 0
     tail: str = "none"
     rotary_inertia: bool = False
-    stiffening: bool = False
+    stiffening: bool | str = False  # False, or one of STIFFENING (True means the first)
     damping: Damping = field(default_factory=Damping)
     tip_load: TipLoad | None = None
     transmission: dict = field(default_factory=dict)  # "revolute" / "prismatic" -> Transmission
@@ -312,6 +317,8 @@ class Link:
     points: dict = field(default_factory=dict)  # name -> (x, y, z) in the tip frame: named points of the link
 
     def __post_init__(self) -> None:
+        if self.stiffening is True:
+            self.stiffening = STIFFENING[0]
         if self.has_revolute and self.revolute is None:
             self.revolute = Coordinate("free")
         if self.has_prismatic and self.prismatic is None:
@@ -690,7 +697,7 @@ _LINK = {
     "modes": Integer(0, lower=0),
     "tail": Choice(TAILS, "none"),
     "rotary_inertia": Boolean(False),
-    "stiffening": Boolean(False),
+    "stiffening": Switch(STIFFENING, STIFFENING[0], False),
     "damping": Sub(_DAMPING, Damping, optional=False),
     "transmission": Using(lambda pr, v, path: _read_parts(pr, v, path, _TRANSMISSION, Transmission), {}),
     "friction": Using(lambda pr, v, path: _read_parts(pr, v, path, _FRICTION, Friction), {}),
