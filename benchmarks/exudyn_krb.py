@@ -76,6 +76,10 @@ AREA = 4.0e-4
 SECOND_MOMENT = 2.0e-7
 #: Young's modulus (Pa)
 YOUNGS_MODULUS = 7.0e10
+#: the KRB beam: keyword arguments of :func:`simulate_krb` (SI units)
+KRB_BEAM = {"length": LENGTH, "density": DENSITY, "area": AREA, "second_moment": SECOND_MOMENT,
+            "youngs_modulus": YOUNGS_MODULUS}
+
 #: hub angle reached at the end of the spin-up (rad)
 TRAVEL = 150.0
 #: spin-up duration (s)
@@ -97,6 +101,8 @@ COMPARE_SAMPLES = 1501
 OUTPUT_SAMPLES = 301
 #: Newton's absolute tolerance on the residual
 NEWTON_ABS_TOL = 1e-6
+#: generalised-alpha's spectral radius at infinite frequency (Exudyn's default; 1 is undamped)
+SPECTRAL_RADIUS = 0.9
 #: slow spin-up of the linear check: a tenth of the travel, rate peaks at 1 rad/s
 SLOW_TRAVEL = 15.0
 
@@ -132,17 +138,21 @@ def _exudyn():
     return exudyn
 
 
-def _build(exu, n_elements: int, travel: float, ramp: float):
-    """The assembled system and the sensor of the tip position: ANCF cable clamped to the turning hub."""
+def _build(exu, n_elements: int, travel: float, ramp: float, beam: dict, axial_factor: float):
+    """The assembled system and the sensor of the tip position: ANCF cable clamped to the turning hub.
+
+    ``beam`` holds the keys of :data:`KRB_BEAM`; ``axial_factor`` scales the axial stiffness ``E A``.
+    """
     from exudyn.beams import GenerateBeamElementsAlongLine
     from exudyn.itemInterface import (MarkerBodyRigid, MarkerNodeRigid, ObjectANCFCable2D, ObjectGround,
                                       ObjectJointGeneric, SensorNode)
 
     mbs = exu.SystemContainer().AddSystem()
-    cable = ObjectANCFCable2D(physicsMassPerLength=DENSITY * AREA,
-                              physicsBendingStiffness=YOUNGS_MODULUS * SECOND_MOMENT,
-                              physicsAxialStiffness=YOUNGS_MODULUS * AREA)
-    nodes = GenerateBeamElementsAlongLine(mbs, [0.0, 0.0, 0.0], [LENGTH, 0.0, 0.0], n_elements, cable)["nodes"]
+    cable = ObjectANCFCable2D(physicsMassPerLength=beam["density"] * beam["area"],
+                              physicsBendingStiffness=beam["youngs_modulus"] * beam["second_moment"],
+                              physicsAxialStiffness=axial_factor * beam["youngs_modulus"] * beam["area"])
+    nodes = GenerateBeamElementsAlongLine(mbs, [0.0, 0.0, 0.0], [beam["length"], 0.0, 0.0], n_elements,
+                                          cable)["nodes"]
     ground = mbs.AddMarker(MarkerBodyRigid(bodyNumber=mbs.AddObject(ObjectGround()), localPosition=[0.0, 0.0, 0.0]))
     root = mbs.AddMarker(MarkerNodeRigid(nodeNumber=nodes[0]))
 
@@ -158,16 +168,17 @@ def _build(exu, n_elements: int, travel: float, ramp: float):
     return mbs, tip
 
 
-def _settings(exu, step: float, t_end: float):
+def _settings(exu, step: float, t_end: float, spectral_radius: float, newton_abs_tol: float):
     """Fixed-step generalised-alpha with full Newton, sparse solver, a sensor record every step, no files."""
     settings = exu.SimulationSettings()
     ti = settings.timeIntegration
     ti.endTime = t_end
     ti.numberOfSteps = int(round(t_end / step))
     ti.adaptiveStep = False
+    ti.generalizedAlpha.spectralRadius = spectral_radius
     ti.verboseMode = 0
     ti.newton.useModifiedNewton = False
-    ti.newton.absoluteTolerance = NEWTON_ABS_TOL
+    ti.newton.absoluteTolerance = newton_abs_tol
     settings.linearSolver.solverType = exu.LinearSolverType.EigenSparse
     settings.solution.file.write = False
     settings.solution.sensors.writePeriod = step
@@ -175,7 +186,9 @@ def _settings(exu, step: float, t_end: float):
 
 
 def simulate_krb(n_elements: int, step: float, t_end: float = T_END, samples: int = OUTPUT_SAMPLES, *,
-                 travel: float = TRAVEL, ramp: float = RAMP) -> dict:
+                 travel: float = TRAVEL, ramp: float = RAMP, axial_factor: float = 1.0,
+                 spectral_radius: float = SPECTRAL_RADIUS, newton_abs_tol: float = NEWTON_ABS_TOL,
+                 **beam) -> dict:
     """Simulate the spin-up with ``n_elements`` ANCF cables and a fixed ``step`` (s) over ``[0, t_end]``.
 
     Returns ``t`` (``samples`` points from 0 to ``t_end``), ``tip_v`` (in-plane
@@ -185,12 +198,20 @@ def simulate_krb(n_elements: int, step: float, t_end: float = T_END, samples: in
     of largest ``|tip_v|`` over every step and its time; ``setup_s`` (model
     construction and assembly), ``solve_s`` (``SolveDynamic`` alone) and
     ``wall_s`` (their sum), in seconds; ``newton_per_step``, Newton
-    iterations per step. ``travel`` and ``ramp`` change the hub cycloid.
+    iterations per step. ``travel`` and ``ramp`` change the hub cycloid;
+    ``beam`` (keys of :data:`KRB_BEAM`) overrides the KRB beam's properties,
+    ``axial_factor`` scales its axial stiffness ``E A``, ``spectral_radius``
+    sets generalised-alpha's numerical damping (1: none) and ``newton_abs_tol``
+    Newton's absolute tolerance on the residual (whose round-off grows with ``E A``).
     """
+    unknown = set(beam) - set(KRB_BEAM)
+    if unknown:
+        raise TypeError(f"simulate_krb got unknown beam properties {sorted(unknown)}")
+    beam = {**KRB_BEAM, **beam}
     exu = _exudyn()
     start = time.perf_counter()
-    mbs, tip = _build(exu, n_elements, travel, ramp)
-    settings = _settings(exu, step, t_end)
+    mbs, tip = _build(exu, n_elements, travel, ramp, beam, axial_factor)
+    settings = _settings(exu, step, t_end, spectral_radius, newton_abs_tol)
     built = time.perf_counter()
     try:
         exu.SolveDynamic(mbs, settings)
@@ -205,7 +226,7 @@ def simulate_krb(n_elements: int, step: float, t_end: float = T_END, samples: in
     t_rec, x, y = record[:, 0], record[:, 1], record[:, 2]
     theta = hub_angle(t_rec, travel, ramp)
     v = -np.sin(theta) * x + np.cos(theta) * y
-    u = np.cos(theta) * x + np.sin(theta) * y - LENGTH
+    u = np.cos(theta) * x + np.sin(theta) * y - beam["length"]
     peak = int(np.argmax(np.abs(v)))
     t = np.linspace(0.0, t_end, samples)
     return {"t": t, "tip_v": np.interp(t, t_rec, v), "tip_u": np.interp(t, t_rec, u),
@@ -349,8 +370,8 @@ def main() -> None:
                  "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
                  "case": {"length": LENGTH, "density": DENSITY, "area": AREA, "second_moment": SECOND_MOMENT,
                           "youngs_modulus": YOUNGS_MODULUS, "travel": TRAVEL, "ramp": RAMP, "t_end": T_END},
-                 "solver": "generalised-alpha (spectral radius 0.9), fixed step, full Newton, EigenSparse, "
-                           f"Newton absolute tolerance {NEWTON_ABS_TOL:g}",
+                 "solver": f"generalised-alpha (spectral radius {SPECTRAL_RADIUS:g}), fixed step, full Newton, "
+                           f"EigenSparse, Newton absolute tolerance {NEWTON_ABS_TOL:g}",
                  "sign": "tip_v < 0: the tip lags behind the rotation", "peak_tol": PEAK_TOL,
                  "history_tol": HISTORY_TOL},
         "table": study["rows"], "reference": ref, "coarsest": coarse, "slow_spin_check": slow,

@@ -1,0 +1,82 @@
+"""Geometric stiffening against geometrically exact references (rung 3 of the ladder, external).
+
+The references are Exudyn ANCF-cable histories stored next to the script that
+produced them (``benchmarks/reference/``): hub-clamped spin-ups of the
+Kane–Ryan–Banerjee beam to tip deflections of 1, 5 and 10 % of its length and
+the original KRB spin-up (6.7 %), each converged in mesh and step to < 0.2 %
+of its peak. appell runs each case with 2, 4 and 6 modes
+(``benchmarks/stiffening.py``, the same comparison with a figure and the
+sliding cases):
+
+* ``stiffening = "second-order"`` (the default): with 6 modes within 0.5 % of
+  the reference's peak over the whole history, and no worse (beyond 0.02 %)
+  with each step from 2 to 4 to 6 modes;
+* ``stiffening = "exact-map"`` (the foreshortening inside the exact Gibbs
+  function, linear curvature): converges away from the reference at 10 %
+  (the inconsistency the second-order form removes).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/ is not installed
+from benchmarks import stiffening  # noqa: E402
+
+CASES = stiffening.SPINUPS
+
+
+#: the forms and mode counts compared: every count of the second-order form, 6 modes of the exact map
+FORMS = [("second-order", n) for n in stiffening.MODES] + [("exact-map", 6)]
+
+
+@pytest.fixture(scope="module")
+def deviations(build_model):
+    """``{(case, form, modes): max |tip_v - reference| in % of the reference's peak}``; one compiled model
+    per form and mode count (the hub's cycloid is runtime data)."""
+    out = {}
+    for case in CASES:
+        ref = stiffening.reference(case)
+        for form, n in FORMS:
+            model = build_model(stiffening.spinup_spec(ref["meta"]["case"], n, form))
+            out[case, form, n] = stiffening.run_spinup(model, ref)["dev"]["tip_v"]
+    return out
+
+
+def test_references_are_converged():
+    for case in CASES:
+        conv = stiffening.reference(case)["convergence"]
+        assert conv["converged"], case
+        assert conv["mesh_pct"] < 0.2 and conv["step_pct"] < 0.2, (case, conv)
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_second_order_stiffening_converges_to_the_exact_beam(deviations, case):
+    dev = {n: deviations[case, "second-order", n] for n in stiffening.MODES}
+    assert dev[6] < 0.5, dev
+    # more modes never worse (beyond 0.02 % of the peak, where 4 and 6 modes have converged to the
+    # second-order model's own error: 0.11 % at 5 %, 0.33-0.35 % at 10 % deflection)
+    assert dev[4] <= dev[2] + 0.02 and dev[6] <= dev[4] + 0.02, dev
+
+
+def test_the_exact_map_converges_elsewhere_at_ten_percent(deviations):
+    """The form kept as ``"exact-map"``: 6 modes several times further off than the second-order form."""
+    assert deviations["spin10", "exact-map", 6] > 2.0
+    assert deviations["spin10", "exact-map", 6] > 5 * deviations["spin10", "second-order", 6]
+
+
+@pytest.mark.parametrize("case", stiffening.SLIDING)
+def test_sliding_beam_agrees_with_the_reference_within_its_error(build_model, case):
+    """A beam sliding through a turning sleeve, front and tail flexible, sliding prescribed or free
+    (centrifugal pull-out): appell with 4 modes within 1.5 % of the peak of the front end, tail end and
+    sliding coordinate, widened by the reference's own error estimate (extrapolated in mesh, step and,
+    for the free case, the sleeve's length: 0.5-2.3 % and up to 11 % for the short tail's vibration)."""
+    ref = stiffening.reference(case)
+    model = build_model(stiffening.sliding_spec(ref["meta"]["parameters"], 4, "second-order"))
+    dev = stiffening.run_sliding(model, ref)["dev"]
+    err = ref["meta"]["error_estimate_pct_of_peak"]
+    for key in ("y_front", "y_tail", "eta"):
+        assert dev[key] <= 1.5 + err.get(key, 0.0), (key, dev, err)
