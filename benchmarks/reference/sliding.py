@@ -10,14 +10,14 @@ estimates (``meta.error_estimate_pct_of_peak``, % of the reference peak,
 max over the 0.01 s grid, mesh/gap part + step part) are:
   A (clamp, meshes 80/160/320/640, step 1e-3, first-order Richardson
     2 q(640) - q(320), plus a step correction from 320 elements at steps
-    1e-3/5e-4/2.5e-4): y_front @A_YF@ %, y_tail @A_YT@ %, x_front @A_XF@ %.
+    1e-3/5e-4/2.5e-4): y_front 0.53 %, y_tail 2.29 %, x_front 0.004 %.
     Observed mesh order (history max norm) 1.46 / 1.05 / 1.56. The step
     convergence is irregular (history order 0.14 / 0.56, peak order 0.97 /
     2.09), so the step part of the estimate is the whole step correction.
   B (two-roller sleeve, gaps 0.05/0.025/0.0125 m at 320 elements, each
     extrapolated in the step from 1e-3/5e-4 (order 1.00, checked with 2.5e-4
-    at d = 0.0125), then first-order extrapolation to d -> 0): eta @B_ETA@ %,
-    y_front @B_YF@ %, y_tail @B_YT@ %, x_front @B_XF@ %. Observed gap order
+    at d = 0.0125), then first-order extrapolation to d -> 0): eta 0.042 %,
+    y_front 1.60 %, y_tail 10.9 %, x_front 0.042 %. Observed gap order
     1.34 / 1.12 / 1.04 (eta / y_front / y_tail). y_tail is NOT reliable to
     better than ~10 % (late-time tail oscillation, phase-sensitive).
   The roller sleeve has an O(step/gap) artefact (eta(3 s) at d = 0.0125:
