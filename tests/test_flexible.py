@@ -432,11 +432,27 @@ def _check_conservation(model, seed, t_end):
     return drift, sol, TV
 
 
-@pytest.mark.parametrize("stiffening", [True, False], ids=["stiffening", "no-stiffening"])
+@pytest.mark.parametrize("stiffening", [True, "exact-map", False], ids=["second-order", "exact-map", "no-stiffening"])
 def test_energy_is_conserved_free_rp_flexible_link(build_model, stiffening):
-    model = build_model(rp_spec(stiffening))
+    """With second-order stiffening the energy is the truncated ``T' + V'`` the equations conserve."""
+    spec = rp_spec(bool(stiffening))
+    if stiffening == "exact-map":
+        spec.links[0].stiffening = stiffening
+        spec.name += "_exact_map"
+    model = build_model(spec)
     drift, _, _ = _check_conservation(model, 5, 1.0)
     assert drift < 1e-7, f"relative energy drift {drift:.3e} over 1 s"
+
+
+def test_energy_is_conserved_timoshenko_link_with_second_order_stiffening_carrying_a_rigid_link(build_model):
+    d = rp_spec(True, second=True).to_dict()
+    d["name"] = "flex_rp_hand_tbt"
+    arm = d["link"][0]
+    arm["beam"] = "timoshenko"
+    model = build_model(appell.Spec.from_dict(d))
+    drift, sol, _ = _check_conservation(model, 7, 0.4)
+    assert np.ptp(sol.y[model.q_names.index("hand.q")]) > 0.1
+    assert drift < 1e-7, f"relative energy drift {drift:.3e} over 0.4 s"
 
 
 def test_energy_is_conserved_flexible_link_carrying_a_rigid_link(build_model):

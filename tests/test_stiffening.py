@@ -80,3 +80,16 @@ def test_sliding_beam_agrees_with_the_reference_within_its_error(build_model, ca
     err = ref["meta"]["error_estimate_pct_of_peak"]
     for key in ("y_front", "y_tail", "eta"):
         assert dev[key] <= 1.5 + err.get(key, 0.0), (key, dev, err)
+
+
+def test_a_lost_positive_definiteness_names_the_second_order_form(build_model):
+    """Korayem's arm (near-massless joint-side hub) started 2 cm deflected: the error says which beams
+    carry second-order stiffening and what to use there."""
+    import appell
+
+    model = build_model(appell.Spec.from_toml(Path(__file__).resolve().parents[1] / "examples"
+                                              / "korayem2017_two_link.toml"))
+    x0 = model.x0.copy()
+    x0[model.x_names.index("upper.v1")] = 0.02
+    with pytest.raises(appell.IntegrationError, match=r'second-order" \(upper, forearm\).*"exact-map"'):
+        appell.simulate(model, (0.0, 0.1), x0=x0, method="dopri5")

@@ -27,6 +27,17 @@ C_METHODS = ("rk4", "dopri5", "radau5")
 IMPLICIT = ("Radau", "BDF", "LSODA")
 
 
+def _second_order_hint(model, message: str) -> str:
+    """What else a lost positive definiteness can mean on a model with second-order stiffening."""
+    links = [link.name for link in model.spec.links
+             if link.beam != "rigid" and link.stiffening == "second-order"]
+    if not links or ("not positive definite" not in message and "mass matrix is singular" not in message):
+        return ""
+    return (f"; or a beam with stiffening = \"second-order\" ({', '.join(links)}) deflected beyond the range "
+            "where its mass matrix stays positive definite (README: Geometric stiffening): there use "
+            "stiffening = \"exact-map\"")
+
+
 def _rhs_function(model, p, inputs, controllers):
     """``(f(t, s), drive)`` for the integrator, parameters resolved once; ``drive`` is None for a
     Python input callable ``u(t, x)``, else the C drive (``s = [x, z]``, z the PID integrals)."""
@@ -180,9 +191,12 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
                                f"{stiff}the run diverges; check the parameters, or raise max_steps",
                                _partial(model, drive, pvec, nz), at) from None
     except FloatingPointError as exc:
+        message = str(exc) + _second_order_hint(model, str(exc))
         if drive is None or drive.partial is None:
-            raise
-        raise IntegrationError(str(exc), _partial(model, drive, pvec, nz), _end_of(drive)) from None
+            if message == str(exc):
+                raise
+            raise FloatingPointError(message) from None
+        raise IntegrationError(message, _partial(model, drive, pvec, nz), _end_of(drive)) from None
     finally:
         if drive is not None:  # the drive may be the model's cached one: leave it unwatched and unlimited
             drive.max_nfev = 0
