@@ -38,11 +38,13 @@ tip frame (the next link, the payload) stays exact. Positions (points, frames,
 shapes) keep the whole map: they are outputs, not equations.
 
 The truncation runs on the derivation itself, whatever the formulation: every
-intermediate ``d = e(s_1, ...)`` gets its ``epsilon``-free part ``d_e``, the
-Taylor coefficients of ``d_e`` in the deformation (orders 0, 1, 2, where a
-foreshortening part multiplies them) and the coefficients of its
-``epsilon``-part (truncated polynomial arithmetic, one new intermediate per
-nonzero coefficient), so the recursion's structure and sharing are kept.
+intermediate ``d = e(s_1, ...)`` that carries the mark gets its
+``epsilon``-free part ``d_e`` and the coefficients ``d_f0, d_f1, d_f2`` of its
+``epsilon`` part by order in the deformation (truncated polynomial arithmetic,
+one new intermediate per nonzero coefficient); a product needs the Taylor
+coefficients of the other factor, which are found (and named) only for the
+intermediates that meet a foreshortening term. The recursion's structure and
+sharing are kept, and intermediates without the mark are left as they are.
 """
 
 from __future__ import annotations
@@ -58,7 +60,6 @@ EPSILON = sp.Symbol("_appell_foreshortening", real=True)
 JOINT_KINDS = ("q", "eta", "q_motor", "eta_motor")
 
 _X = sp.Symbol("_appell_x")
-_NONE = (None, None)
 
 
 def deformation_symbols(eom):
@@ -68,12 +69,15 @@ def deformation_symbols(eom):
 
 
 def _mul(a, b):
-    """Product of two truncated series ``(c_0, c_1, c_2)``."""
+    """Product of two truncated series ``(c_0, c_1, c_2)`` (``None`` is zero)."""
+    if a is None or b is None:
+        return None
     return (a[0] * b[0], a[0] * b[1] + a[1] * b[0], a[0] * b[2] + a[1] * b[1] + a[2] * b[0])
 
 
 def _add(*series):
-    return tuple(sp.Add(*(c[k] for c in series)) for k in range(3))
+    series = [c for c in series if c is not None]
+    return tuple(sp.Add(*(c[k] for c in series)) for k in range(3)) if series else None
 
 
 def _taylor(f, t):
@@ -89,17 +93,21 @@ def _taylor(f, t):
 
 
 class _Split:
-    """Every expression as ``(E, T, F)``: ``E`` its ``epsilon``-free part (exact), ``T`` the Taylor
-    series of ``E`` in the deformation (``None``: ``E`` does not depend on it), ``F`` the series of
-    its ``epsilon^1`` part (``None``: zero); ``epsilon^2`` and beyond are dropped."""
+    """Every expression as ``E + epsilon F``: ``E`` its ``epsilon``-free part (exact), ``F`` the series
+    ``(F_0, F_1, F_2)`` of its ``epsilon^1`` part in the deformation (``None``: zero); ``epsilon^2``
+    and beyond are dropped. ``F`` of a product needs the series of the other factor's ``E``
+    (:meth:`series`), which is found, and named, only where that happens."""
 
-    def __init__(self, first_order, taken):
-        self.E, self.T, self.F = {}, {}, {}
-        for x in first_order:
-            self.T[x] = (ZERO, x, ZERO)
-        self.E[EPSILON], self.T[EPSILON], self.F[EPSILON] = ZERO, None, (ONE, ZERO, ZERO)
+    def __init__(self, first_order, taken, defs):
+        self.first = set(first_order)
+        self.expr = {}  # intermediate -> the expression of its epsilon-free part
+        self.origin = {}  # symbol of an epsilon-free part -> its intermediate
+        self.deform = set(first_order)  # intermediates whose epsilon-free part depends on the deformation
+        self.E, self.F = {EPSILON: ZERO}, {EPSILON: (ONE, ZERO, ZERO)}
+        self.T = {}  # intermediate -> the named series of its epsilon-free part
         self.taken = set(taken)
-        self.defs = {}
+        self.defs = defs  # the new intermediates are added here, each after what it uses
+        self._ef, self._series = {}, {}
 
     def _name(self, sym, tag, value):
         if value.is_Number or value.is_Symbol:
@@ -113,49 +121,46 @@ class _Split:
         return new
 
     def define(self, sym, expr):
-        """Split intermediate ``sym = expr``; the new intermediates go to :attr:`defs`."""
-        E, T, F = self.of(expr, {})
+        """Split intermediate ``sym = expr``."""
+        E, F = self.of(expr)
+        self.expr[sym] = E
         if F is not None:
-            self.E[sym] = E if E is ZERO else self._name(sym, "e", E)
+            self.E[sym] = self._name(sym, "e", E)
+            if self.E[sym] is not E:  # a new symbol: its series is the one of E
+                self.origin[self.E[sym]] = sym
             self.F[sym] = tuple(self._name(sym, f"f{k}", c) for k, c in enumerate(F))
-        if T is not None:
-            self.T[sym] = tuple(self._name(sym, f"t{k}", c) for k, c in enumerate(T))
+        if any(self.origin.get(x, x) in self.deform for x in E.free_symbols):
+            self.deform.add(sym)
 
-    def of(self, e, memo):
+    # -- the epsilon split ---------------------------------------------------------------------
+    def of(self, e):
+        """``(E, F)`` of ``e``."""
         if e.is_Symbol:
-            return self.E.get(e, e), self.T.get(e), self.F.get(e)
+            return self.E.get(e, e), self.F.get(e)
         if e.is_Number or not e.args:
-            return e, None, None
-        hit = memo.get(e)
-        if hit is not None:
-            return hit
-        parts = [self.of(a, memo) for a in e.args]
-        if all(T is None and F is None for _, T, F in parts):
-            E = [p[0] for p in parts]
-            out = (e if all(x is a for x, a in zip(E, e.args)) else e.func(*E), None, None)
-        else:
-            out = self._combine(e, parts)
-        memo[e] = out
-        return out
-
-    @staticmethod
-    def _t(part):
-        E, T, _ = part
-        return (E, ZERO, ZERO) if T is None else T
+            return e, None
+        hit = self._ef.get(e)
+        if hit is None:
+            parts = [self.of(a) for a in e.args]
+            if all(F is None for _, F in parts):
+                E = [p[0] for p in parts]
+                hit = (e if all(x is a for x, a in zip(E, e.args)) else e.func(*E)), None
+            else:
+                hit = self._combine(e, parts)
+            self._ef[e] = hit
+        return hit
 
     def _times(self, a, b):
-        Ta, Tb = self._t(a), self._t(b)
-        T = None if a[1] is None and b[1] is None else _mul(Ta, Tb)
-        Fs = [_mul(Ta, b[2])] if b[2] is not None else []
-        if a[2] is not None:
-            Fs.append(_mul(a[2], Tb))
-        return a[0] * b[0], T, (_add(*Fs) if Fs else None)
+        Fs = []
+        if b[1] is not None:
+            Fs.append(_mul(self._t(a[0]), b[1]))
+        if a[1] is not None:
+            Fs.append(_mul(a[1], self._t(b[0])))
+        return a[0] * b[0], _add(*Fs)
 
     def _combine(self, e, parts):
         if e.is_Add:
-            T = None if all(p[1] is None for p in parts) else _add(*(self._t(p) for p in parts))
-            Fs = [p[2] for p in parts if p[2] is not None]
-            return sp.Add(*(p[0] for p in parts)), T, (_add(*Fs) if Fs else None)
+            return sp.Add(*(p[0] for p in parts)), _add(*(p[1] for p in parts))
         if e.is_Mul:
             out = parts[0]
             for p in parts[1:]:
@@ -163,23 +168,69 @@ class _Split:
             return out
         if e.is_Pow:
             base, ex = parts
-            if ex[1] is not None or ex[2] is not None:
-                raise NotImplementedError(f"deformation in an exponent: {e}")
+            if ex[1] is not None:
+                raise NotImplementedError(f"the foreshortening in an exponent: {e}")
             n = ex[0]
             if n.is_Integer and 0 < n <= 4:
                 out = base
                 for _ in range(int(n) - 1):
                     out = self._times(out, base)
                 return out
-            return self._unary(lambda x: x**n, base)
+            return self._unary_split(lambda x: x**n, base)
         if len(parts) == 1:
-            return self._unary(e.func, parts[0])
-        raise NotImplementedError(f"no second-order rule for {type(e).__name__} of the deformation: {e}")
+            return self._unary_split(e.func, parts[0])
+        raise NotImplementedError(f"no second-order rule for {type(e).__name__} of the foreshortening: {e}")
 
-    def _unary(self, f, part):
-        E, T, F = part
-        series, slope = _taylor(f, self._t(part))
-        return f(E), (None if T is None else series), (None if F is None else _mul(slope, F))
+    def _unary_split(self, f, part):
+        E, F = part
+        _, slope = _taylor(f, self._t(E))
+        return f(E), _mul(slope, F)
+
+    # -- series of epsilon-free parts in the deformation --------------------------------------------
+    def _t(self, e):
+        """The series of ``e`` (an epsilon-free expression), ``(e, 0, 0)`` where it has no deformation."""
+        s = self.series(e)
+        return (e, ZERO, ZERO) if s is None else s
+
+    def series(self, e):
+        """``(e_0, e_1, e_2)`` of an epsilon-free expression, ``None`` where it has no deformation."""
+        if e.is_Symbol:
+            if e in self.first:
+                return ZERO, e, ZERO
+            sym = self.origin.get(e, e)
+            if sym not in self.deform:
+                return None
+            if sym not in self.T:
+                self.T[sym] = tuple(self._name(sym, f"t{k}", c) for k, c in enumerate(self.series(self.expr[sym])))
+            return self.T[sym]
+        if e.is_Number or not e.args:
+            return None
+        if e in self._series:
+            return self._series[e]
+        args = [self.series(a) for a in e.args]
+        out = None
+        if any(a is not None for a in args):
+            args = [(a, ZERO, ZERO) if c is None else c for a, c in zip(e.args, args)]
+            if e.is_Add:
+                out = _add(*args)
+            elif e.is_Mul:
+                out = args[0]
+                for a in args[1:]:
+                    out = _mul(out, a)
+            elif e.is_Pow and args[1][1] == ZERO and args[1][2] == ZERO and args[1][0].is_Integer \
+                    and 0 < args[1][0] <= 4:
+                out = args[0]
+                for _ in range(int(args[1][0]) - 1):
+                    out = _mul(out, args[0])
+            elif e.is_Pow and args[1][1] == ZERO and args[1][2] == ZERO:
+                n = args[1][0]
+                out = _taylor(lambda x: x**n, args[0])[0]
+            elif len(args) == 1:
+                out = _taylor(e.func, args[0])[0]
+            else:
+                raise NotImplementedError(f"no second-order rule for {type(e).__name__} of the deformation: {e}")
+        self._series[e] = out
+        return out
 
 
 def truncate(eom: EquationsOfMotion) -> EquationsOfMotion:
@@ -191,19 +242,17 @@ def truncate(eom: EquationsOfMotion) -> EquationsOfMotion:
     if not any(EPSILON in sp.sympify(e).free_symbols for e in (*eom.defs.values(), *outputs)):
         return eom
     first, names = deformation_symbols(eom)
-    split = _Split(first, [s.name for s in eom.defs] + eom.symbols.all_names())
     whole = {EPSILON: ONE}
     defs = {}
+    split = _Split(first, [s.name for s in eom.defs] + eom.symbols.all_names(), defs)
     for sym, expr in eom.defs.items():
-        split.defs = {}
-        split.define(sym, expr)
         defs[sym] = expr.xreplace(whole) if EPSILON in expr.free_symbols else expr
-        defs.update(split.defs)
+        split.define(sym, expr)
     order = {n: 1 for n in names}
 
     def cut(e, budget):
         """The equation ``e`` with its foreshortening part to order ``budget``."""
-        E, _, F = split.of(sp.sympify(e), {})
+        E, F = split.of(sp.sympify(e))
         return E if F is None else E + sp.Add(*F[:budget + 1])
 
     layout = eom.layout
