@@ -93,3 +93,46 @@ def test_a_lost_positive_definiteness_names_the_second_order_form(build_model):
     x0[model.x_names.index("upper.v1")] = 0.02
     with pytest.raises(appell.IntegrationError, match=r'second-order" \(upper, forearm\).*"exact-map"'):
         appell.simulate(model, (0.0, 0.1), x0=x0, method="dopri5")
+
+
+#: the first two flapwise frequencies of a uniform cantilever spinning about its root, omega sqrt(rho A L^4 / E I),
+#: at the speeds lambda = Omega sqrt(rho A L^4 / E I) (Wright, Smith, Thompson & Green 1982, J. Appl. Mech. 49)
+WRIGHT_1982 = {1: (3.6816, 22.1810), 2: (4.1373, 22.6149), 3: (4.7973, 23.3203), 4: (5.5850, 24.2733),
+               5: (6.4495, 25.4461), 10: (11.2023, None)}
+
+
+@pytest.mark.parametrize("speed", sorted(WRIGHT_1982))
+def test_spinning_cantilever_frequencies_equal_wright_1982(build_model, speed):
+    """Linearised about the steady spin (rotating frame): the flapwise (``w``) frequencies are the published
+    ones to 2e-4 with 6 modes, and the chordwise (``v``) ones ``sqrt(omega_flap^2 - Omega^2)``, as for a
+    beam with no hub radius."""
+    import math
+
+    import appell
+    import numpy as np
+
+    case = dict(stiffening.reference("krb")["meta"]["case"])
+    scale = math.sqrt(case["youngs_modulus"] * case["second_moment"]
+                      / (case["density"] * case["area"] * case["length"] ** 4))
+    omega = speed * scale
+    spec = stiffening.spinup_spec(case, 6, "second-order").to_dict()
+    spec["link"][0]["revolute"] = {"mode": "prescribed", "profile": "table", "t": [0.0, 10.0],
+                                   "values": [0.0, 10.0 * omega]}  # turning at omega
+    model = build_model(appell.Spec.from_dict(spec))
+    ss = model.linearize(1.0, model.x0)
+    w = ss.A.shape[0] // 2
+    names = ss.x_names[:w]
+    # one frequency per coordinate pair: split the modes by the coordinate their eigenvector lives on
+    values, vectors = np.linalg.eig(ss.A)
+    flap, chord = [], []
+    for lam, vec in zip(values, vectors.T):
+        if lam.imag <= 0:
+            continue
+        on = names[int(np.argmax(np.abs(vec[:w])))]
+        (flap if on.startswith("beam.w") else chord).append(lam.imag / scale)
+    flap, chord = np.sort(flap), np.sort(chord)
+    assert len(flap) == len(chord) == 6  # every mode oscillates: none went unstable or overdamped
+    for k, ref in enumerate(WRIGHT_1982[speed]):
+        if ref is not None:
+            assert abs(flap[k] / ref - 1.0) < 2e-4, (speed, flap[:2])
+    np.testing.assert_allclose(chord[:2], np.sqrt(flap[:2] ** 2 - speed**2), rtol=1e-9)
