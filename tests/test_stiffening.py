@@ -73,7 +73,8 @@ def test_sliding_beam_agrees_with_the_reference_within_its_error(build_model, ca
     """A beam sliding through a turning sleeve, front and tail flexible, sliding prescribed or free
     (centrifugal pull-out): appell with 4 modes within 1.5 % of the peak of the front end, tail end and
     sliding coordinate, widened by the reference's own error estimate (extrapolated in mesh, step and,
-    for the free case, the sleeve's length: 0.5-2.3 % and up to 11 % for the short tail's vibration)."""
+    for the free case, the sleeve's length: 0.14-0.6 % and 2.3-3.6 % for the short tail's vibration).
+    Measured: 0.27 / 0.85 % (prescribed), 0.12 / 1.23 / 0.07 % (free): inside 1.5 % already."""
     ref = stiffening.reference(case)
     model = build_model(stiffening.sliding_spec(ref["meta"]["parameters"], 4, "second-order"))
     dev = stiffening.run_sliding(model, ref)["dev"]

@@ -1,29 +1,57 @@
 """Exudyn reference histories: a planar elastic beam sliding through a clamp ("sleeve") on a turning hub.
 
-    python -m benchmarks.reference.sliding                  # both cases, ~18 min on one core
-    python -m benchmarks.reference.sliding --case slide_free
+    python -m benchmarks.reference.sliding                  # both cases, ~24 min on one core
+    python -m benchmarks.reference.sliding --case slide_free --jobs 2   # B: 8 min on two cores
 
 STATUS (read first): both JSON files are written by this script (``main``,
-full grid, about 9 min per case on one core, the two cases run in parallel).
+full grid; A about 9 min on one core; B about 15 min of CPU, 7.9 min wall with
+``--jobs 2``, the output does not depend on ``--jobs``).
 The references are extrapolated, NOT converged to 0.2 %; the stated error
 estimates (``meta.error_estimate_pct_of_peak``, % of the reference peak,
-max over the 0.01 s grid, mesh/gap part + step part) are:
+max over the 0.01 s grid, mesh/gap part + step part (+ mesh part for B)) are:
   A (clamp, meshes 80/160/320/640, step 1e-3, first-order Richardson
     2 q(640) - q(320), plus a step correction from 320 elements at steps
     1e-3/5e-4/2.5e-4): y_front 0.53 %, y_tail 2.29 %, x_front 0.004 %.
     Observed mesh order (history max norm) 1.46 / 1.05 / 1.56. The step
     convergence is irregular (history order 0.14 / 0.56, peak order 0.97 /
     2.09), so the step part of the estimate is the whole step correction.
-  B (two-roller sleeve, gaps 0.05/0.025/0.0125 m at 320 elements, each
-    extrapolated in the step from 1e-3/5e-4 (order 1.00, checked with 2.5e-4
-    at d = 0.0125), then first-order extrapolation to d -> 0): eta 0.042 %,
-    y_front 1.60 %, y_tail 10.9 %, x_front 0.042 %. Observed gap order
-    1.34 / 1.12 / 1.04 (eta / y_front / y_tail). y_tail is NOT reliable to
-    better than ~10 % (late-time tail oscillation, phase-sensitive).
-  The roller sleeve has an O(step/gap) artefact (eta(3 s) at d = 0.0125:
-  0.50625 / 0.50522 / 0.50471 m at steps 1e-3 / 5e-4 / 2.5e-4; the step effect
-  doubles as the gap halves), hence the per-gap step extrapolation; without it
-  the gap extrapolation of eta has an apparent order 0.15.
+  B (two-roller sleeve, gaps 0.05/0.025/0.0125/0.00625 m at 640 elements;
+    each gap extrapolated (first order) in the step, from steps 1e-3/5e-4 at
+    d = 0.05, 0.025 and from 5e-4/2.5e-4 at d = 0.0125, 0.00625; then
+    Richardson to d -> 0 of the two smallest gaps with the observed order of
+    the three smallest, clipped to [1, 2]: eta 1.64, y_front 1.00 (0.991),
+    y_tail 1.01; previous triple 0.98 / 1.11 / 1.07): total eta 0.143 %,
+    y_front 0.60 %, y_tail 3.63 %, x_front 0.144 %. Parts: gap (|E_p(last
+    triple) - E_p(previous triple)|) 0.056 / 0.33 / 2.08; step 0.0002 / 0.013
+    / 0.51 (single-level estimate at d = 0.0125, steps 1e-3/5e-4/2.5e-4,
+    step order 1.01/1.01/0.94, times (2^p + 1/4)/(2^p - 1) for the gap
+    extrapolation; cross-check: the reference with steps 1e-3/5e-4 at every
+    gap differs by 0.009 / 0.036 / 1.42); mesh 0.088 / 0.25 / 1.04 (1280 vs
+    640 elements at d = 0.00625, 0.060 / 0.126 / 0.526, times 2^p/(2^p - 1);
+    the old estimates had no mesh part). Over t <= 2 s only (hub stops, tail
+    >= 0.71 m; meta.error_estimate_pct_of_peak_before_t): eta 0.062, y_front
+    0.40, y_tail 1.01 (gap 0.43, mesh 0.07, plus the full-history step part
+    0.51). The y_tail error sits in the last second: the differences grow
+    steadily after ~1.5 s to their maximum at t = 3 s, where the tail (0.45 m)
+    vibrates at ~11 Hz with only 14 % of the peak amplitude; about half of it
+    is a phase drift (zero crossings 1 ms apart at t = 2.94 s; a 1.4 ms time
+    shift halves the gap-part difference, 2.08 -> 1.09 %), the rest amplitude.
+    Mesh, step and gap all act there (mesh 0.53 % full vs 0.036 % t <= 2 s,
+    step cross-check 1.42 vs 0.03 %). The gap 0.05 is not asymptotic for the
+    short tail (the first-order pair extrapolations differ by 10.2 % for
+    (0.05, 0.025)-(0.025, 0.0125), 1.27 % for the next pair at steps 1e-3/5e-4
+    everywhere); second-order extrapolation (q0 + a d + b d^2) is not used:
+    its last-two difference is 1.81 % (y_tail) and the finest triple's y
+    orders are 1.0; it differs from the reference by 0.005 / 0.15 / 0.74 %.
+    Against the previous reference (320 elements, gaps 0.05-0.0125, steps
+    1e-3/5e-4, first order): max difference eta 0.0065 %, y_front 0.31 %,
+    y_tail 2.51 % (t <= 2 s: 0.0036 / 0.14 / 0.49 %), x_front 0.0063 %.
+  The roller sleeve has an O(step/gap) artefact (eta(3 s) at d = 0.0125, 640
+  elements: 0.50650 / 0.50544 / 0.50491 m at steps 1e-3 / 5e-4 / 2.5e-4; the
+  step effect doubles as the gap halves: at d = 0.00625 0.50866 / 0.50658 /
+  0.50556 m), hence the per-gap step extrapolation, with the halved steps at
+  the two smallest gaps; without it (320 elements, earlier version) the gap
+  extrapolation of eta had an apparent order 0.15.
   Earlier versions had a one-step lead of the clamp: Exudyn calls the
   pre-step function with the END time of the coming step (checked), fixed
   here. The axialForce "eshelby" correction of the shipped joint (earlier
@@ -99,9 +127,10 @@ prescribed by ``CoordinateConstraint``s (the angle through an
   rotation constraint at hub x = +-d/2, each carries only a force normal to
   the beam, so the sleeve is conservative and the configurational force
   arises from the inclination of the roller forces), eta = mean of the two
-  sliding displacements; extrapolated to ``d -> 0``. The mesh (320 elements,
-  6.25 mm = d/2 at the smallest gap) resolves the gap; mesh check at d =
-  0.0125 with 640 elements. ``sleeve="exudyn"`` (the joint as shipped,
+  sliding displacements; extrapolated to ``d -> 0``. The mesh (640 elements,
+  3.125 mm = d/2 at the smallest gap) resolves the gap; mesh check at d =
+  0.00625 with 1280 elements (Newton absolute tolerance 1e-4 there: 2e-5
+  fails at 0.655 s), counted in the error estimate. ``sleeve="exudyn"`` (the joint as shipped,
   ``constrainRotation=True``, ``f_ax = 0``) is a cross-check only.
 
 Solver: generalised-alpha (index 3), spectral radius ``RHO_INF`` (0.98), fixed
@@ -126,17 +155,25 @@ X = L / X = 0), ``x_front`` (axial position of the front end), ``eta``, and
 ``theta`` on a 0.01 s grid.
 
 Convergence / reference (JSON: ``meta``, ``study``, ``step_study``, ``runs``):
-levels refined by 2 (A: meshes ``MESHES_A``; B: gaps ``GAPS_B``), first-order
-Richardson ``E = 2 q(fine) - q(coarse)`` of the two finest levels; observed
-order from three levels (history max norm and peak); error estimate =
-max |E(finest pair) - E(next pair)| in % of the reference peak (x_front: of
-x_front - l0). Step study (``STEP`` and ``STEPS_CHECK``) at one level: order
-p (clipped to [1, 2]); case A adds the correction E_p(5e-4, 2.5e-4) -
-q(1e-3) of 320 elements to the mesh-extrapolated histories, case B
-extrapolates every gap in the step (1e-3, 5e-4) before the gap
-extrapolation; the step part of the estimate is |E_p(h, h/2) - E_p(h/2, h/4)|
-if the observed order is >= 0.8, else the whole correction. ``histories`` =
-the reference (t, theta, eta, y_front, y_tail, x_front, x_tail on 0.01 s).
+Case A: meshes ``MESHES_A`` refined by 2, first-order Richardson ``E = 2
+q(fine) - q(coarse)`` of the two finest; observed order from three levels
+(history max norm and peak); error estimate = max |E(finest pair) - E(next
+pair)| in % of the reference peak (x_front: of x_front - l0). Step study
+(``STEP`` and ``STEPS_CHECK``) at one level: order p (clipped to [1, 2]);
+case A adds the correction E_p(5e-4, 2.5e-4) - q(1e-3) of 320 elements to the
+mesh-extrapolated histories; the step part of the estimate is |E_p(h, h/2) -
+E_p(h/2, h/4)| if the observed order is >= 0.8, else the whole correction.
+Case B (``gap_study``): gaps ``GAPS_B`` refined by 2, each first
+step-extrapolated (``STEP``/h2 at the larger gaps, h2/h4 at the two smallest,
+``STEPS_CHECK`` = (h2, h4); step order from ``step_study`` at the
+second-smallest gap); per output the observed order p of each gap triple
+(history max norm, clipped to [1, 2]) and ``E_p = q(d/4) + (q(d/4) -
+q(d/2)) / (2^p - 1)``; reference = E_p of the three smallest gaps; error
+estimate = gap part max |E_p(last) - E_p(previous)| + step part
+(``step_study.propagation``) + mesh part (``mesh_check``), also over t <= 2 s
+(``meta.error_estimate_pct_of_peak_before_t``); first- and second-order
+alternatives in ``study.alternatives``. ``histories`` = the reference (t,
+theta, eta, y_front, y_tail, x_front, x_tail on 0.01 s).
 """
 
 from __future__ import annotations
@@ -161,9 +198,11 @@ CASES = {
 MESHES_A = (80, 160, 320, 640)  # case A: clamp, meshes refined by 2 (first-order Richardson)
 STEP = 1e-3  # step of all main runs
 STEPS_CHECK = (5e-4, 2.5e-4)  # step study (with STEP) at one level: observed order and step correction
-GAPS_B = (0.05, 0.025, 0.0125)  # case B: roller gaps (m), refined by 2 (first-order extrapolation to d -> 0)
-MESH_B = 320  # case B: elements of all gap runs (element length 6.25 mm = half the smallest gap)
-MESH_CHECK_B = 2  # case B: mesh check at the smallest gap with MESH_CHECK_B times the elements
+GAPS_B = (0.05, 0.025, 0.0125, 0.00625)  # case B: roller gaps (m), refined by 2 (observed-order extrapolation)
+MESH_B = 640  # case B: elements of all gap runs (element length 3.125 mm = half the smallest gap)
+MESH_CHECK_B = (0.00625, 1280, 1e-4, 160)  # case B: mesh check (gap, elements vs MESH_B, Newton abs. tolerance:
+# 2e-5 fails at 1280 elements) and the shipped joint's elements
+T_EARLY_B = 2.0  # case B: the error estimate is also given over t <= T_EARLY_B (hub stops; tail still long)
 RHO_INF = 0.98
 NEWTON_ABS_TOL = 2e-5  # 1e-6 fails at 320 elements (round-off of the EA/le residual); 1e-5 vs 1e-6 at 160 el: < 3e-4 %
 DT_OUT = 0.01
@@ -179,7 +218,7 @@ def cycloid(t, travel, ramp):
 
 
 def simulate(case: str, n: int, step: float, *, rho_inf: float = RHO_INF, sleeve: str | None = None,
-             gap: float = 0.05) -> dict:
+             gap: float = 0.05, newton_abs_tol: float | None = None) -> dict:
     """One run. ``sleeve``: ``clamp`` (case A), ``rollers`` (case B, ``gap`` m), ``exudyn`` (shipped joint).
 
     Returns the step-grid histories ``t``, ``theta``, ``eta``, ``y_front``,
@@ -289,7 +328,7 @@ def simulate(case: str, n: int, step: float, *, rho_inf: float = RHO_INF, sleeve
     ti = settings.timeIntegration
     ti.endTime, ti.numberOfSteps, ti.adaptiveStep, ti.verboseMode = t_end, int(round(t_end / step)), False, 0
     ti.newton.useModifiedNewton = False
-    ti.newton.absoluteTolerance = NEWTON_ABS_TOL
+    ti.newton.absoluteTolerance = newton_abs_tol or NEWTON_ABS_TOL
     ti.generalizedAlpha.spectralRadius = rho_inf
     settings.linearSolver.solverType = exu.LinearSolverType.EigenSparse
     settings.solution.file.write = False
@@ -333,6 +372,13 @@ def deviations(case, run_s, ref_s, keys=None):
     """Largest difference over the 0.01 s grid, in % of the peak of ``ref_s`` (x_front: of x_front - l0)."""
     return {k: 100.0 * float(np.max(np.abs(run_s[k] - ref_s[k]))) / _scale(case, ref_s, k)
             for k in (keys or MAIN_OUTPUTS[case])}
+
+
+def deviations_before(case, run_s, ref_s, t_max, keys=None):
+    """As ``deviations`` but over ``t <= t_max`` only (still in % of the full-history peak of ``ref_s``)."""
+    m = _grid(case) <= t_max + 1e-9
+    return {"t_max": t_max, **{k: 100.0 * float(np.max(np.abs(run_s[k][m] - ref_s[k][m]))) / _scale(case, ref_s, k)
+                               for k in (keys or MAIN_OUTPUTS[case])}}
 
 
 def peaks(sampled, keys=OUTPUTS):
@@ -389,6 +435,7 @@ def _run(case, label, n, step=STEP, **kw):
         raise RuntimeError(f"{case} {label}: Newton failed at {r['failed_at']:g} s")
     smp = _sampled(r, case)
     row = {"label": label, "elements": n, "step": step, **({"gap": kw["gap"]} if "gap" in kw else {}),
+           **({"newton_abs_tol": kw["newton_abs_tol"]} if "newton_abs_tol" in kw else {}),
            "sleeve": kw.get("sleeve", "rollers" if CASES[case]["free"] else "clamp"), "peaks": peaks(smp),
            "eta_end": float(smp["eta"][-1]), "x_front_end": float(smp["x_front"][-1]),
            "wall_s": round(r["wall_s"], 2), "solve_s": round(r["solve_s"], 2),
@@ -398,6 +445,20 @@ def _run(case, label, n, step=STEP, **kw):
           f"{row['x_front_end']:.6f}  {r['wall_s']:.1f} s, {r['newton_per_step']:.2f} it/step", flush=True)
     return row, smp
 
+
+
+def _run_job(job):
+    case, label, n, step, kw = job
+    return _run(case, label, n, step, **kw)
+
+
+def _run_all(jobs, n_jobs=1):
+    """Run ``jobs`` = [(case, label, n, step, kw)] (``n_jobs`` processes); returns [(row, sampled)] in order."""
+    if n_jobs <= 1:
+        return [_run_job(j) for j in jobs]
+    from concurrent.futures import ProcessPoolExecutor
+    with ProcessPoolExecutor(max_workers=n_jobs) as pool:
+        return list(pool.map(_run_job, jobs))
 
 def _hist(s):
     return {k: [round(float(v), 8) for v in s[k]] for k in ("theta", "eta", "y_front", "y_tail", "x_front", "x_tail")}
@@ -420,6 +481,50 @@ def extrapolation_study(case, levels):
         row["max_dev_from_reference_pct"] = deviations(case, s, ref, keys)
     return ref, out
 
+
+def gap_study(case, levels):
+    """``levels``: [(row, sampled)] at gaps d_1 > d_2 > ... (refined by 2), step-extrapolated. Per output the
+    observed order p of every gap triple (history max norm, clipped to [1, 2]); ``E_p(i)`` = Richardson of order
+    p (of triple i) of the two smallest gaps of triple i. Reference = E_p of the last triple (the two smallest
+    gaps, p from the three smallest); error estimate = max |E_p(last triple) - E_p(previous triple)| in % of
+    the reference peak, also over ``t <= T_EARLY_B`` only (before the tail gets short). Reported for
+    comparison: first-order pair extrapolations ``E1`` and second-order ``R2 = (8 q(d/4) - 6 q(d/2) +
+    q(d)) / 3`` of the triples (q = q0 + a d + b d^2)."""
+    keys = MAIN_OUTPUTS[case]
+    smp = [x[1] for x in levels]
+    lab = [f"{x[0]['gap']:g}" for x in levels]
+    tri = list(zip(smp[:-2], smp[1:-1], smp[2:]))
+    orders = [{k: observed_order(a, b, c, k) for k in keys} for a, b, c in tri]
+    used = [{k: min(max(o[k]["history_max_norm"] or 1.0, 1.0), 2.0) if k in o else 1.0 for k in smp[0]}
+            for o in orders]
+    ep = [{k: c[k] + (c[k] - b[k]) / (2.0**u[k] - 1.0) for k in c} for (a, b, c), u in zip(tri, used)]
+    e1 = [extrapolate(a, b) for a, b in zip(smp[:-1], smp[1:])]
+    r2 = [{k: (8.0 * c[k] - 6.0 * b[k] + a[k]) / 3.0 for k in a} for a, b, c in tri]
+    ref = ep[-1]
+    pct = lambda a, b: deviations(case, a, b, keys)
+    early = lambda a, b: deviations_before(case, a, b, T_EARLY_B, keys)
+    out = {"observed_order": orders[-1],
+           "observed_order_all_triples": [{"gaps": lab[i:i + 3], **o} for i, o in enumerate(orders)],
+           "order_used": [{"gaps": lab[i:i + 3], **{k: u[k] for k in keys}} for i, u in enumerate(used)],
+           "error_estimate_pct": pct(ep[-2], ref),
+           "error_estimate_pct_before_t": early(ep[-2], ref),
+           "alternatives": {
+               "first_order_pairs_last_two_diff_pct": pct(e1[-2], e1[-1]),
+               "first_order_pairs_last_two_diff_pct_before_t": early(e1[-2], e1[-1]),
+               "second_order_triples_last_two_diff_pct": pct(r2[-2], r2[-1]),
+               "second_order_triples_last_two_diff_pct_before_t": early(r2[-2], r2[-1]),
+               "second_order_last_triple_dev_from_reference_pct": pct(r2[-1], ref),
+               "first_order_last_pair_dev_from_reference_pct": pct(e1[-1], ref)},
+           "finest_run_dev_from_reference_pct": pct(smp[-1], ref),
+           "extrapolated_pairs": [{"from": lab[i:i + 2], "order": 1, "peaks": peaks(e),
+                                   "max_dev_from_reference_pct": pct(e, ref)} for i, e in enumerate(e1)],
+           "extrapolated_triples": [{"from": lab[i:i + 3], "order": "observed", "peaks": peaks(e),
+                                     "max_dev_from_reference_pct": pct(e, ref)} for i, e in enumerate(ep)]
+           + [{"from": lab[i:i + 3], "order": 2, "peaks": peaks(e), "max_dev_from_reference_pct": pct(e, ref)}
+              for i, e in enumerate(r2)]}
+    for row, s in levels:
+        row["max_dev_from_reference_pct"] = pct(s, ref)
+    return ref, out
 
 def run_case(case, args):
     import exudyn as exu
@@ -449,41 +554,100 @@ def run_case(case, args):
         extra["constraint_check"] = levels[-1][0]["checks"]
     else:
         gaps, n_b = args.gaps or GAPS_B, args.n_rollers or MESH_B
-        raw = [_run(case, f"gap{g:g}_n{n_b}", n_b, sleeve="rollers", gap=g) for g in gaps]
-        half = [_run(case, f"gap{g:g}_n{n_b}_step{STEPS_CHECK[0]:g}", n_b, STEPS_CHECK[0], sleeve="rollers", gap=g)
-                for g in gaps]
-        quarter = _run(case, f"gap{gaps[-1]:g}_n{n_b}_step{STEPS_CHECK[1]:g}", n_b, STEPS_CHECK[1], sleeve="rollers",
-                       gap=gaps[-1])
-        rows += [x[0] for x in raw + half] + [quarter[0]]
-        _, extra["step_study"] = step_study(case, [raw[-1], half[-1], quarter])
+        h2, h4 = STEPS_CHECK
+        fine = gaps[-2:]  # gaps extrapolated in the step from (h2, h4) instead of (STEP, h2)
+        jobs = [(case, f"gap{g:g}_n{n_b}_step{h4:g}", n_b, h4, {"sleeve": "rollers", "gap": g}) for g in fine[::-1]]
+        jobs += [(case, f"gap{g:g}_n{n_b}_step{h2:g}", n_b, h2, {"sleeve": "rollers", "gap": g}) for g in gaps[::-1]]
+        jobs += [(case, f"gap{g:g}_n{n_b}", n_b, STEP, {"sleeve": "rollers", "gap": g}) for g in gaps[::-1]]
+        if not args.no_checks:
+            g_m, n_m, tol_m, n_x = MESH_CHECK_B
+            jobs += [(case, f"gap{g_m:g}_n{n_m}", n_m, STEP, {"sleeve": "rollers", "gap": g_m, "newton_abs_tol": tol_m}),
+                     (case, f"gap{MESH_CHECK_B[0]:g}_n{n_b}", n_b, STEP, {"sleeve": "rollers", "gap": MESH_CHECK_B[0]})
+                     if MESH_CHECK_B[0] not in gaps else None,
+                     (case, f"exudyn_joint_n{n_x}", n_x, STEP, {"sleeve": "exudyn"})]
+            jobs = [j for j in jobs if j is not None]
+        done = dict(zip([j[1] for j in jobs], _run_all(jobs, args.jobs)))
+        raw = [done[f"gap{g:g}_n{n_b}"] for g in gaps]
+        half = [done[f"gap{g:g}_n{n_b}_step{h2:g}"] for g in gaps]
+        quarter = [done[f"gap{g:g}_n{n_b}_step{h4:g}"] for g in fine]
+        rows += [x[0] for x in raw + half + quarter]
+        # step study at the larger of the two fine gaps: its (STEP, h2) pair has the step/gap ratio of the
+        # (h2, h4) pair of the smallest gap
+        _, extra["step_study"] = step_study(case, [raw[-2], half[-2], quarter[-2]])
+        _, extra["step_study_smallest_gap"] = step_study(case, [raw[-1], half[-1], quarter[-1]])
+        extra["step_study_smallest_gap"]["note"] = "information only (its (STEP, h2) pair is not used)"
         p_used = {k: v["used"] for k, v in extra["step_study"]["order"].items()}
-        levels = []  # step-extrapolated (order of the smallest gap's step study) per gap
-        for (r1, a), (r2, b) in zip(raw, half):
-            pk = {k: p_used.get(k, 1.0) for k in a}
-            levels.append(({"label": f"gap{r1['gap']:g}_n{n_b}_step-extrapolated", "gap": r1["gap"]},
-                           {k: b[k] + (b[k] - a[k]) / (2.0**pk[k] - 1.0) for k in a}))
-        ref, study = extrapolation_study(case, levels)
+
+        def step_ext(pairs):
+            out = []
+            for (r1, a), (r2, b) in pairs:
+                pk = {k: p_used.get(k, 1.0) for k in a}
+                out.append(({"label": f"gap{r1['gap']:g}_n{n_b}_step-extrapolated({r1['step']:g},{r2['step']:g})",
+                             "gap": r1["gap"], "steps": [r1["step"], r2["step"]]},
+                            {k: b[k] + (b[k] - a[k]) / (2.0**pk[k] - 1.0) for k in a}))
+            return out
+
+        levels = step_ext(list(zip(raw[:-2], half[:-2])) + list(zip(half[-2:], quarter)))
+        levels_coarse_step = step_ext(list(zip(raw, half)))  # (STEP, h2) at every gap: step cross-check
+        ref, study = gap_study(case, levels)
         study["levels"] = [x[0] for x in levels]
+        ref_cs, _ = gap_study(case, levels_coarse_step)
+        pe = study["order_used"][-1]
+        extra["step_study"]["error_estimate_single_level_pct"] = dict(extra["step_study"]["error_estimate_pct"])
+        extra["step_study"]["error_estimate_pct"] = {
+            k: v * (2.0**pe[k] + 0.25) / (2.0**pe[k] - 1.0)
+            for k, v in extra["step_study"]["error_estimate_single_level_pct"].items()}
+        extra["step_study"]["propagation"] = (
+            "error_estimate_pct = error_estimate_single_level_pct * (2^p + 1/4) / (2^p - 1), p = gap order used: "
+            "the smallest gap's level (steps h2, h4: the step/gap ratio of this study's (STEP, h2) pair) carries the "
+            "single-level estimate, the gap extrapolation multiplies it by 2^p / (2^p - 1); the next gap's level "
+            "(step/gap halved, second-order remainder: 1/4) enters with 1 / (2^p - 1)")
+        extra["step_cross_check"] = {
+            "note": "max |reference from steps (STEP, h2) at every gap - reference|, % of peak (the coarser step "
+                    "extrapolation at the two smallest gaps; an upper bound-like check of the step part)",
+            "max_dev_pct": deviations(case, ref_cs, ref),
+            "max_dev_pct_before_t": deviations_before(case, ref_cs, ref, T_EARLY_B)}
+        g3 = ", ".join(f"{g:g}" for g in gaps[-3:])
         choice = (f"two-roller sleeve (two frictionless ObjectJointSliding2D without rotation constraint at hub "
-                  f"x = +-d/2), {n_b} elements; per gap extrapolated in the step from steps {STEP:g} and "
-                  f"{STEPS_CHECK[0]:g} s (order from step_study), then first-order extrapolation to d -> 0: "
-                  f"2 q(d={gaps[-1]:g}) - q(d={gaps[-2]:g})")
-        est_text = (f"max over the {DT_OUT} s grid of |E({gaps[-2]:g},{gaps[-1]:g}) - E({gaps[-3]:g},{gaps[-2]:g})|"
-                    f" (E = first-order extrapolation of a gap pair to d = 0, of the step-extrapolated runs), in % "
-                    f"of the reference peak; plus step_study error estimate")
-        for row, smp in raw + half + [quarter]:
+                  f"x = +-d/2), {n_b} elements; per gap extrapolated in the step (order from step_study) from steps "
+                  f"{STEP:g} and {h2:g} s, at the two smallest gaps ({fine[0]:g}, {fine[1]:g} m) from {h2:g} and "
+                  f"{h4:g} s; then Richardson extrapolation to d -> 0 of "
+                  f"the two smallest gaps with the observed order p of the three smallest gaps d = {g3} m "
+                  f"(per output, history max norm, clipped to [1, 2]; study.order_used): "
+                  f"q(d/4) + (q(d/4) - q(d/2)) / (2^p - 1)")
+        est_text = (f"max over the {DT_OUT} s grid of |E_p({g3}) - E_p({', '.join(f'{g:g}' for g in gaps[-4:-1])})| "
+                    f"(E_p = extrapolation to d = 0 of the two smaller gaps of a triple with the triple's observed "
+                    f"order, of the step-extrapolated runs), in % of the reference peak; plus the step_study error "
+                    f"estimate (propagated, see step_study.propagation); error_estimate_pct_of_peak_before_t: the "
+                    f"gap part over t <= {T_EARLY_B:g} s only (the tail is still long)")
+        for row, smp in raw + half + quarter:
             row["max_dev_from_reference_pct"] = deviations(case, smp, ref)
         if not args.no_checks:
-            g = gaps[-1]
-            base = raw[-1][1]
-            n_m = MESH_CHECK_B * n_b
-            row, s = _run(case, f"gap{g:g}_n{n_m}", n_m, sleeve="rollers", gap=g)
+            g = MESH_CHECK_B[0]
+            base = done[f"gap{g:g}_n{n_b}"][1]
+            row, s = done[f"gap{g:g}_n{n_m}"]
             row["max_dev_from_reference_pct"] = deviations(case, s, ref)
             rows.append(row)
+            if g not in gaps:
+                rows.append(done[f"gap{g:g}_n{n_b}"][0])
+                rows[-1]["max_dev_from_reference_pct"] = deviations(case, base, ref)
+            pe = study["order_used"][-1]
             extra["mesh_check"] = {"gap": g, "elements": [n_b, n_m], "step": STEP,
-                                   "max_dev_pct": deviations(case, s, base)}
-            n_x = max(n_b // 2, 10)
-            row, s = _run(case, f"exudyn_joint_n{n_x}", n_x, sleeve="exudyn")
+                                   "newton_abs_tol": [NEWTON_ABS_TOL, tol_m],
+                                   "max_dev_pct": deviations(case, s, base),
+                                   "max_dev_pct_before_t": deviations_before(case, s, base, T_EARLY_B)}
+            if g == gaps[-1]:  # mesh part of the estimate: the smallest gap's mesh effect times 2^p / (2^p - 1)
+                amp = {k: 2.0**pe[k] / (2.0**pe[k] - 1.0) for k in MAIN_OUTPUTS[case]}
+                extra["mesh_check"]["error_estimate_pct"] = {k: v * amp[k] for k, v in
+                                                             extra["mesh_check"]["max_dev_pct"].items()}
+                extra["mesh_check"]["error_estimate_pct_before_t"] = {
+                    k: (v * amp[k] if k != "t_max" else v)
+                    for k, v in extra["mesh_check"]["max_dev_pct_before_t"].items()}
+                extra["mesh_check"]["note"] = (
+                    "mesh part of the error estimate = max_dev_pct * 2^p / (2^p - 1) (p = gap order used): the "
+                    "mesh error of the smallest gap's level as amplified by the gap extrapolation (the element "
+                    "length / gap ratio, hence the mesh effect, is largest there)")
+            row, s = done[f"exudyn_joint_n{n_x}"]
             row["max_dev_from_reference_pct"] = deviations(case, s, ref)
             rows.append(row)
             extra["exudyn_native_joint"] = {
@@ -495,6 +659,8 @@ def run_case(case, args):
             extra["eta_exudyn_native_joint"] = [round(float(v), 8) for v in s["eta"]]
     wall = time.perf_counter() - t0
     ref_peaks = peaks(ref)
+    mesh_part = extra.get("mesh_check", {}).get("error_estimate_pct", {}) if p["free"] else {}
+    mesh_part_early = extra.get("mesh_check", {}).get("error_estimate_pct_before_t", {}) if p["free"] else {}
     print(json.dumps({"study": study, **{k: v for k, v in extra.items() if k != "eta_exudyn_native_joint"}},
                      indent=1, default=float), flush=True)
     meta = {
@@ -519,9 +685,15 @@ def run_case(case, args):
             "eta = mean of the two sliding coordinates' displacements"),
         "reference_choice": choice,
         "error_estimate_pct_of_peak": {k: study["error_estimate_pct"][k] + extra["step_study"]["error_estimate_pct"][k]
-                                       for k in study["error_estimate_pct"]},
+                                       + mesh_part.get(k, 0.0) for k in study["error_estimate_pct"]},
+        **({"error_estimate_pct_of_peak_before_t": {
+            "t_max": T_EARLY_B, **{k: study["error_estimate_pct_before_t"][k] + extra["step_study"]["error_estimate_pct"][k]
+                                   + mesh_part_early.get(k, 0.0) for k in study["error_estimate_pct"]},
+            "note": "gap and mesh parts over t <= t_max only (tail still long) + the full-history step part"}}
+           if p["free"] else {}),
         "error_estimate_parts_pct": {("mesh" if not p["free"] else "gap"): study["error_estimate_pct"],
-                                     "step": extra["step_study"]["error_estimate_pct"]},
+                                     "step": extra["step_study"]["error_estimate_pct"],
+                                     **({"mesh": mesh_part} if mesh_part else {})},
         "error_estimate_definition": est_text,
         "observed_order": {k: v["history_max_norm"] for k, v in (study["observed_order"] or {}).items()},
         "reference_peaks": ref_peaks,
@@ -551,6 +723,7 @@ def main():
     ap.add_argument("--gaps", type=float, nargs="+", help=f"case B roller gaps in m (default {GAPS_B})")
     ap.add_argument("--n-rollers", type=int, help=f"case B elements (default {MESH_B})")
     ap.add_argument("--no-checks", action="store_true", help="case B: skip the mesh check and the shipped joint")
+    ap.add_argument("--jobs", type=int, default=1, help="case B: parallel runs (processes, default 1)")
     args = ap.parse_args()
     for case in args.case or sorted(CASES):
         run_case(case, args)
