@@ -72,7 +72,8 @@ def _mul(a, b):
     """Product of two truncated series ``(c_0, c_1, c_2)`` (``None`` is zero)."""
     if a is None or b is None:
         return None
-    return (a[0] * b[0], a[0] * b[1] + a[1] * b[0], a[0] * b[2] + a[1] * b[1] + a[2] * b[0])
+    return tuple(sp.Add(*(a[i] * b[k - i] for i in range(k + 1) if a[i] is not ZERO and b[k - i] is not ZERO))
+                 for k in range(3))
 
 
 def _add(*series):

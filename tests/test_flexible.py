@@ -514,7 +514,8 @@ def test_mass_matrix_symmetric_positive_definite(build_model, which, stiffening,
     """Symmetric, positive definite and ``T = qd M qd / 2``. The exact map's mass matrix is a Gram matrix
     at every deformation (tip deflections here up to the section's length); the second-order one is
     the Gram matrix of the linear fields plus the foreshortening's second-order terms, asked here for
-    tip deflections up to 10 % of the section (it is indefinite from about 25 %: see DESIGN.md)."""
+    tip deflections up to 10 % of the section (it is indefinite from about 25 %: README, Geometric
+    stiffening)."""
     spec = rp_spec(True, second=(which == "rp+hand"))
     for link in spec.links[:1]:
         link.stiffening = stiffening
