@@ -261,11 +261,12 @@ def run_free_chain(model, ref: dict) -> dict:
 
 def tip_slope(model, res, link: str) -> np.ndarray:
     """``v'(L)`` of ``link`` along a run (the angle appell turns its tip frame by): the modal coordinates
-    times the clamped-free slopes ``phi_j'(1) / L`` (:func:`appell.shapes.eb_shape`)."""
-    from appell.shapes import eb_shape
+    times the basis slopes ``phi_j'(1) / L`` (:func:`appell.shapes.section_shapes`)."""
+    from appell.shapes import section_shapes
 
     spec = next(k for k in model.spec.links if k.name == link)
-    return sum(res[f"{link}.v{j}"] * float(eb_shape(j, 1, 1.0)) for j in range(1, spec.modes + 1)) / spec.front_length
+    shapes = section_shapes(model.spec, spec)
+    return sum(res[f"{link}.v{j}"] * float(shapes("phi", j, 1, 1.0)) for j in range(1, spec.modes + 1)) / spec.front_length
 
 
 def modal_tip_values(model, link: str, modes: int) -> np.ndarray:

@@ -251,11 +251,11 @@ SPIN_L = 1.0
 SPIN_PAYLOAD = 0.1
 
 
-def spin_spec(omega, stiffening=True, slide=None, rotate=None):
+def spin_spec(omega, stiffening=True, slide=None, rotate=None, basis=None):
     """A flexible RP link whose revolute coordinate is prescribed at constant speed ``omega``
     (a two-point table: linear in t) and whose slide is prescribed (held at 0 unless ``slide``
     gives a profile); the front section is clamped at the rotation axis; rigid tail; payload;
-    no gravity, no rotary inertia; 3 modes."""
+    no gravity, no rotary inertia; 3 modes in the default basis (or ``basis``)."""
     revolute = rotate or {"mode": "prescribed", "profile": "table", "t": [0.0, 100.0], "values": [0.0, 100.0 * omega]}
     prismatic = slide or {"mode": "prescribed", "profile": "constant", "value": 0.0}
     return appell.Spec.from_dict({
@@ -265,6 +265,7 @@ def spin_spec(omega, stiffening=True, slide=None, rotate=None):
             "length": 1.4, "front_length": SPIN_L, "beam": "euler-bernoulli", "modes": 3, "tail": "rigid",
             "stiffening": stiffening, "material": dict(ALU), "section": dict(STRIP),
             "payload": {"mass": SPIN_PAYLOAD, "inertia": [0.0] * 6},
+            **({"basis": basis} if basis else {}),
         }],
     })
 
@@ -777,9 +778,10 @@ def _spinning_beam_matrices(l, rhoA, E, Iz, Iy, Mp, n):
 @pytest.mark.parametrize("ratio", [0.7, 2.5])
 def test_stiffening_equals_centrifugal_axial_force(build_model, ratio):
     """K = -df/dq of the spinning beam at a = 0: ``K_vv = K_el + Omega^2 (K_geo - M_vv)``,
-    ``K_ww = K_el + Omega^2 K_geo``; errors measured against each mode's elastic stiffness."""
+    ``K_ww = K_el + Omega^2 K_geo``; errors measured against each mode's elastic stiffness. The reference
+    matrices are the clamped–free eigenfunctions' (closed form), so the model takes that basis."""
     Omega = ratio * _first_bending()
-    model = build_model(spin_spec(Omega, True))
+    model = build_model(spin_spec(Omega, True, basis="clamped-free"))
     n = len(model.q_names)
     rhoA = ALU["density"] * STRIP["area"]
     x0 = np.zeros(2 * n)

@@ -135,8 +135,10 @@ def test_second_order_stiffening_is_worse_on_a_free_hub(build_model, hub):
 @pytest.mark.slow
 def test_free_chain_at_large_deflection_is_as_close_as_the_linear_one(build_model):
     """At 5 % deflection (the chain swings to 0.2 / -0.54 rad) each output within its linear-case deviation
-    (the mode basis's own error) plus 0.5 % (angles) or 1.0 % (tips). Measured at 6 modes: linear 0.495 /
-    0.200 / 2.05 / 3.89 %, large 0.514 / 0.195 / 2.13 / 3.48 % (theta1, theta2, tip1_v, tip2_v)."""
+    (the mode basis's own error) plus 0.5 % (angles) or 1.0 % (tips), and in the default (clamped-loaded)
+    basis within 0.05 % (angles) and 0.15 % (tips) in both cases. Measured at 6 modes: linear 0.003 / 0.002 /
+    0.011 / 0.041 %, large 0.007 / 0.018 / 0.028 / 0.068 % (theta1, theta2, tip1_v, tip2_v; the clamped-free
+    basis: linear 0.495 / 0.200 / 2.05 / 3.89 %, large 0.514 / 0.195 / 2.13 / 3.48 %)."""
     dev = {}
     for case in free_motion.CHAINS:
         ref = free_motion.free_chain_reference(case)
@@ -145,6 +147,8 @@ def test_free_chain_at_large_deflection_is_as_close_as_the_linear_one(build_mode
     for key in free_motion.CHAIN_OUTPUTS:
         margin = ANGLE_TARGET if key.startswith("theta") else TIP_TARGET
         assert dev["large"][key] <= dev["linear"][key] + margin, (key, dev)
+        for case in free_motion.CHAINS:
+            assert dev[case][key] <= (0.05 if key.startswith("theta") else 0.15), (case, key, dev)
 
 
 def test_backbone_measures_the_linear_frequency(backbone):

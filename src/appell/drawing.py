@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import AppellError
-from .shapes import _gauss, link_shapes
+from .shapes import _gauss, link_shapes, section_shapes
 
 
 def _coordinate(model, name, x, pr):
@@ -76,7 +76,7 @@ def shape(model, t, x, p=None, n=20, exaggerate=1.0) -> dict:
         if link.beam == "rigid":
             out[f"{name}.front"] = o + np.outer(xi * l, R[:, 0])
             continue
-        shapes = link_shapes(link)
+        shapes = section_shapes(model.spec, link)
         modes = link.modes
         a = [exaggerate * _coordinate(model, f"{name}.v{j}", x, pr) for j in range(1, modes + 1)]
         b = [exaggerate * _coordinate(model, f"{name}.w{j}", x, pr) for j in range(1, modes + 1)]
@@ -87,7 +87,7 @@ def shape(model, t, x, p=None, n=20, exaggerate=1.0) -> dict:
                 if link.tail == "flexible" else []
             tb = [exaggerate * _coordinate(model, f"{name}.tail_w{j}", x, pr) for j in range(1, modes + 1)] \
                 if link.tail == "flexible" else []
-            local = _section(shapes, lt, ta, tb, link.stiffening and link.tail == "flexible", xi)
+            local = _section(link_shapes(link), lt, ta, tb, link.stiffening and link.tail == "flexible", xi)
             local[:, :2] *= -1.0  # the tail's frame: the collar's turned by pi about z
             out[f"{name}.tail"] = o + local @ R.T
     return out

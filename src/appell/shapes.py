@@ -16,7 +16,13 @@ where ``<key>`` is a product of factors joined by ``*``:
 This module computes them with numpy (Gauss–Legendre quadrature); it never
 imports sympy.
 
-Euler–Bernoulli shapes are the exact clamped–free eigenfunctions, normalised
+The basis functions ``phiJ`` of a section are one of three mode bases (the link's ``basis``):
+the modes of the cantilever loaded at its tip by what it carries (``"clamped-loaded"``, the
+default: :class:`ClampedLoaded`, with the load of :func:`tip_load`), the clamped–free modes, or
+clamped–free modes with the static shapes of a tip force and moment (:class:`StaticCorrection`).
+The generated code does not depend on the choice: it only changes the shape integrals.
+
+Euler–Bernoulli clamped–free shapes are the exact eigenfunctions, normalised
 to ``int_0^1 phi^2 = 1``. Timoshenko shapes are the clamped–free mode pairs of
 Han, Benaroya & Wei (1999) at the slenderness of the link's front section at
 ``eta = 0``, normalised the same way; when the length changes they are kept as
@@ -30,9 +36,12 @@ import functools
 import re
 
 import numpy as np
+import scipy.linalg
 from scipy.optimize import brentq
 
 _GAUSS_POINTS = 96
+#: mode bases of a flexible link's front section (see :class:`ShapeFunctions`)
+BASES = ("clamped-loaded", "clamped-free", "static-correction")
 _FACTOR = re.compile(r"^(?:xi\^(\d+)|(phi|chi)(\d+)('*)|([HTD])(\d+)_(\d+))$")
 
 
@@ -90,9 +99,10 @@ class TimoshenkoShapes:
     ``v = phi a``).
     """
 
-    def __init__(self, slenderness: float, gamma: float, n: int):
+    def __init__(self, slenderness: float, gamma: float, n: int, at_most: bool = False):
         self.s, self.gamma, self.n = float(slenderness), float(gamma), int(n)
-        self.b = self._roots()
+        self.b = self._roots(at_most)
+        self.n = len(self.b)
         self.coef = [self._coefficients(b) for b in self.b]
 
     def _wave_numbers(self, b):
@@ -125,9 +135,9 @@ class TimoshenkoShapes:
         return phi, chi
 
     def _bc_matrix(self, b):
-        """Clamped at 0 (phi = chi = 0), free at 1 (moment chi' = 0, shear phi' - chi = 0)."""
-        alpha, beta = self._wave_numbers(b)
-        rows = []
+        """Clamped at 0 (phi = chi = 0), free at 1 (moment chi' = 0, shear phi' - chi = 0); for an array of
+        ``b``, the matrices stacked along the first axis."""
+        entries = []
         for xi, kind in ((0.0, "clamped"), (1.0, "free")):
             cols = []
             for e in np.eye(4):
@@ -137,28 +147,40 @@ class TimoshenkoShapes:
                 else:
                     dphi, dchi = self._fields(b, xi, e, d=1)
                     cols.append((dchi, dphi - chi))
-            rows.append([c[0] for c in cols])
-            rows.append([c[1] for c in cols])
-        return np.array(rows)
+            entries.append([c[0] for c in cols])
+            entries.append([c[1] for c in cols])
+        shape = np.shape(b)
+        out = np.array([[np.broadcast_to(v, shape) for v in row] for row in entries])
+        return np.moveaxis(out, (0, 1), (-2, -1))
 
     def _det(self, b):
         return np.linalg.det(self._bc_matrix(b))
 
-    def _roots(self):
+    def _roots(self, at_most=False):
+        """The first ``n`` roots (``at_most``: those of them below the cut-off), bracketed by sign changes
+        of the determinant on a grid finer than their spacing (about ``2 pi sqrt(b)``), a block at a time."""
         roots, b = [], 0.5
-        step = 0.01
-        f0 = self._det(b)
         cutoff = self.s**2 / np.sqrt(self.gamma)
+        f0 = self._det(b)
         while len(roots) < self.n:
-            b1 = b + step
-            if b1 >= cutoff:
+            grid = [b]
+            for _ in range(256):
+                grid.append(grid[-1] + 0.03 * max(1.0, np.sqrt(grid[-1])))
+            grid = np.array(grid[1:])
+            beyond = grid >= cutoff
+            values = self._det(grid[~beyond])
+            for b1, f1 in zip(grid[~beyond], values):
+                if np.sign(f1) != np.sign(f0):
+                    roots.append(brentq(self._det, b, b1, xtol=1e-14))
+                    if len(roots) == self.n:
+                        return roots
+                b, f0 = b1, f1
+            if beyond.any():
+                if at_most:
+                    return roots
                 raise ValueError(
                     f"only {len(roots)} Timoshenko modes lie below the cut-off frequency at slenderness "
                     f"{self.s:.3g}; use modes = {max(len(roots), 1)} or a more slender beam")
-            f1 = self._det(b1)
-            if np.sign(f1) != np.sign(f0):
-                roots.append(brentq(self._det, b, b1, xtol=1e-14))
-            b, f0 = b1, f1
         return roots
 
     def _coefficients(self, b):
@@ -186,6 +208,13 @@ def _gauss(n: int = _GAUSS_POINTS):
     return 0.5 * (x + 1.0), 0.5 * w
 
 
+@functools.lru_cache(maxsize=None)
+def _gauss_square():
+    """The nodes of ``int_0^xi`` at every quadrature node ``xi``: ``outer(x, x)``."""
+    x, _ = _gauss()
+    return np.outer(x, x)
+
+
 # -- shape integrals --------------------------------------------------------------
 
 def parse_key(key: str):
@@ -205,19 +234,55 @@ def parse_key(key: str):
 
 
 class ShapeFunctions:
-    """Numeric basis functions of one beam theory, evaluated at quadrature nodes or at 1."""
+    """Numeric basis functions of one beam theory and basis, evaluated at quadrature nodes or at 1.
 
-    def __init__(self, theory: str, modes: int, slenderness: float | None = None, gamma: float | None = None):
-        self.theory = theory
+    ``basis`` (:data:`BASES`):
+
+    * ``"clamped-loaded"``: the modes of the cantilever carrying the tip mass ``load[0]`` and rotary inertia
+      ``load[1]`` (non-dimensional, :class:`ClampedLoaded`); with no load, the clamped–free modes themselves;
+    * ``"clamped-free"``: the clamped–free modes;
+    * ``"static-correction"``: the first ``modes - 2`` clamped–free modes and the static shapes of a unit
+      tip force and a unit tip moment (the force's alone for ``modes = 1``), as the Ritz modes of the bare
+      cantilever in that space (:class:`StaticCorrection`).
+    """
+
+    def __init__(self, theory: str, modes: int, slenderness: float | None = None, gamma: float | None = None,
+                 basis: str = "clamped-free", load: tuple[float, float] = (0.0, 0.0)):
+        if basis not in BASES:
+            raise ValueError(f"unknown mode basis {basis!r}; expected one of {BASES}")
+        if basis == "clamped-loaded" and not any(load):
+            basis = "clamped-free"  # nothing on the tip: the clamped–free modes are the loaded ones
+        self.theory, self.basis, self.modes = theory, basis, int(modes)
+        if basis == "clamped-free":
+            cf = modes
+        elif basis == "static-correction":
+            cf = max(modes - 2, 0)
+        else:
+            cf = modes + _LOADED_EXTRA
         if theory == "timoshenko":
-            self.tbt = TimoshenkoShapes(slenderness, gamma, modes)
+            self.tbt = TimoshenkoShapes(slenderness, gamma, cf, at_most=basis == "clamped-loaded")
+            if self.tbt.n + 2 < modes:
+                raise ValueError(
+                    f"only {self.tbt.n} Timoshenko modes lie below the cut-off frequency at slenderness "
+                    f"{float(slenderness):.3g}; use modes = {self.tbt.n + 2} or fewer, or a more slender beam")
+            cf = self.tbt.n
+        if basis == "static-correction":
+            self.ritz = StaticCorrection(self._clamped_free, modes, cf, theory, slenderness, gamma)
+        elif basis == "clamped-loaded":
+            space = StaticCorrection(self._clamped_free, cf + 2, cf, theory, slenderness, gamma)
+            self.ritz = ClampedLoaded(space, modes, *load)
 
-    def __call__(self, kind, j, d, xi):
+    def _clamped_free(self, kind, j, d, xi):
         if self.theory == "timoshenko":
             return self.tbt.shape(kind, j, d, xi)
         if kind == "chi":  # Euler–Bernoulli: the section turns with the slope
             return eb_shape(j, d + 1, xi)
         return eb_shape(j, d, xi)
+
+    def __call__(self, kind, j, d, xi):
+        if self.basis == "clamped-free":
+            return self._clamped_free(kind, j, d, xi)
+        return self.ritz(kind, j, d, xi)
 
     def factor(self, f, xi):
         if f[0] == "xi":
@@ -235,7 +300,7 @@ class ShapeFunctions:
         """``int_0^xi f g dxi'`` at every ``xi`` (Gauss–Legendre on each ``[0, xi]``)."""
         xi = np.atleast_1d(np.asarray(xi, float))
         x, w = _gauss()
-        nodes = np.outer(xi, x)
+        nodes = _gauss_square() if xi is x else np.outer(xi, x)
         return xi * np.sum(w * self(*f, nodes) * self(*g, nodes), axis=1)
 
     @functools.lru_cache(maxsize=None)
@@ -254,19 +319,224 @@ class ShapeFunctions:
         return value
 
 
-def link_shapes(link) -> ShapeFunctions:
-    """The shape functions a flexible link's sections use."""
+#: clamped–free modes beyond ``modes`` in the space the loaded modes are found in (with the two static
+#: shapes): a cantilever with a tip mass gets its first two frequencies to 1e-11 and its first two
+#: mode shapes to 1e-8 (their third derivatives to 1e-4)
+_LOADED_EXTRA = 10
+
+
+class _Combination:
+    """Basis functions ``sum_a C[j, a] base_a`` of base functions; values of all base functions at the
+    quadrature nodes (and their squares' nodes) are kept, so a function there costs one product."""
+
+    def _table(self, kind, d, xi):
+        canonical = xi is _gauss()[0] or xi is _gauss_square()
+        key = (kind, d, id(xi))
+        if canonical and key in self._tables:
+            return self._tables[key]
+        values = np.array([self._base(kind, a, d, xi) for a in range(self.coefficients.shape[1])])
+        if canonical:
+            self._tables[key] = values
+        return values
+
+    def __call__(self, kind, j, d, xi):
+        xi = xi if isinstance(xi, np.ndarray) else np.asarray(xi, float)
+        return np.tensordot(self.coefficients[j - 1], self._table(kind, d, xi), axes=1)
+
+
+class StaticCorrection(_Combination):
+    """The static-correction basis: clamped–free modes with the static shapes of the loads at the tip.
+
+    A link whose tip carries a joint, further links or a payload is loaded there by a force and a
+    moment; the clamped–free modes have no shear and no moment at the tip and converge slowly to that
+    deflection. This basis keeps the first ``kept`` clamped–free modes and adds the static deflections of
+    the cantilever under a unit tip force and a unit tip moment (non-dimensional in ``xi``):
+
+    * Euler–Bernoulli: ``phi_F = xi^2/2 - xi^3/6``, ``phi_M = xi^2/2`` (``chi = phi'``);
+    * Timoshenko (slenderness ``s``, ``gamma = E / (kappa G)``): ``chi_F = xi - xi^2/2``,
+      ``phi_F = xi^2/2 - xi^3/6 + (gamma / s^2) xi`` (constant shear); ``chi_M = xi``, ``phi_M = xi^2/2``.
+
+    (``modes = kept + 1``: the tip-force shape alone.) The static shapes less their parts along the kept
+    modes (orthogonal to them in mass, hence in stiffness: those are eigenfunctions) are turned into the
+    Ritz modes of the bare cantilever: the eigenvectors of ``K c = lambda M c`` with the beam theory's own
+    stiffness and mass (:meth:`gram`). Every function is normalised to ``int phi^2 = 1``, the static ones
+    with positive tip values, so the first ``kept`` are the clamped–free modes as they are.
+    """
+
+    def __init__(self, clamped_free, modes: int, kept: int, theory: str, slenderness=None, gamma=None):
+        self.cf, self.modes, self.kept, self.theory = clamped_free, int(modes), int(kept), theory
+        self.statics = ("F", "M")[: self.modes - self.kept]
+        self._tables = {}
+        self.g_s2 = float(gamma) / float(slenderness) ** 2 if theory == "timoshenko" else 0.0
+        self.inv_s2 = 1.0 / float(slenderness) ** 2 if theory == "timoshenko" else 0.0
+        count = self.modes
+        eye = np.eye(count)
+        self.coefficients = eye  # while the base is the basis
+        modes_, statics = eye[:kept], eye[kept:]
+        m_cf, _ = self.gram(modes_)
+        m_x, _ = self.gram(statics, modes_)
+        residual = statics - (m_x / np.diag(m_cf)[None, :]) @ modes_ if kept else statics
+        m_r, k_r = self.gram(residual)
+        scale = 1.0 / np.sqrt(np.diag(m_r))
+        _, vec = scipy.linalg.eigh(scale[:, None] * k_r * scale[None, :], scale[:, None] * m_r * scale[None, :])
+        C = np.vstack([modes_, (scale[:, None] * vec).T @ residual])  # row j: basis function j over the base
+        x, w = _gauss()
+        phi = C @ self._table("phi", 0, x)
+        C /= np.sqrt(np.diag((phi * w) @ phi.T))[:, None]  # int phi^2 = 1
+        tip = C[kept:] @ self._table("phi", 0, np.array([1.0]))[:, 0]
+        C[kept:] *= np.sign(tip)[:, None]
+        self.coefficients = C
+
+    def gram(self, F, G=None):
+        """The mass and stiffness matrices of functions ``F @ basis`` and ``G @ basis`` (rows of
+        coefficients over the current basis, :attr:`coefficients`) in the bare cantilever: Euler–Bernoulli
+        ``int phi phi`` and ``int phi'' phi''``; Timoshenko ``int phi phi + s^-2 int chi chi`` and
+        ``int chi' chi' + (s^2/gamma) int (phi' - chi)(phi' - chi)``, the operator of
+        :class:`TimoshenkoShapes`, whose modes are orthogonal in them."""
+        G = F if G is None else G
+        x, w = _gauss()
+        f = {(k, d): F @ self.coefficients @ self._table(k, d, x) for k, d in _GRAM_FIELDS}
+        g = {(k, d): G @ self.coefficients @ self._table(k, d, x) for k, d in _GRAM_FIELDS}
+        mass = (f["phi", 0] * w) @ g["phi", 0].T + self.inv_s2 * (f["chi", 0] * w) @ g["chi", 0].T
+        stiff = (f["chi", 1] * w) @ g["chi", 1].T
+        if self.theory == "timoshenko":
+            stiff = stiff + ((f["phi", 1] - f["chi", 0]) * w) @ (g["phi", 1] - g["chi", 0]).T / self.g_s2
+        return mass, stiff
+
+    def _base(self, kind, a, d, xi):
+        """Base function ``a`` (0-based): clamped–free mode ``a + 1`` for ``a < kept``, then the tip-force
+        and tip-moment static shapes."""
+        if a < self.kept:
+            return self.cf(kind, a + 1, d, xi)
+        which = self.statics[a - self.kept]
+        if self.theory == "timoshenko" and kind == "chi":
+            coef = (0.0, 1.0, -0.5) if which == "F" else (0.0, 1.0)
+        else:
+            if kind == "chi":  # Euler–Bernoulli: the slope
+                d += 1
+            coef = (0.0, self.g_s2 if kind == "phi" else 0.0, 0.5, -1.0 / 6.0) if which == "F" else (0.0, 0.0, 0.5)
+        poly = np.polynomial.Polynomial(coef)
+        return poly.deriv(d)(xi) if d else poly(xi)
+
+
+_GRAM_FIELDS = (("phi", 0), ("phi", 1), ("chi", 0), ("chi", 1))
+
+
+class ClampedLoaded(_Combination):
+    """Modes of the cantilever clamped at its joint and carrying at its tip a point mass ``mu`` and a
+    rotary inertia ``iota`` (non-dimensional: over ``rho A l`` and ``rho A l^3`` of the section at its
+    reference length), "clamped-mass" modes (Bellezza, Lanari & Ulivi 1990; De Luca & Siciliano 1991).
+
+    They are found as the Ritz modes, with the tip's kinetic energy ``mu phi(1)^2 + iota chi(1)^2`` added
+    to the mass, in ``space`` (a :class:`StaticCorrection` of ``modes + 10`` clamped–free modes (fewer where a Timoshenko beam's cut-off comes first) and both
+    static shapes, which holds the loaded eigenfunctions to far below the quadrature's accuracy): the
+    first ``modes`` eigenvectors, normalised to ``int phi^2 = 1``, each signed like the clamped–free mode
+    it continues (its largest overlap among the space's modes, positive). Exact modes of a clamped beam
+    with a tip mass; for a tip carrying further links, modes of the beam under their inertia at rest,
+    which the coordinates then correct.
+    """
+
+    def __init__(self, space: StaticCorrection, modes: int, mu: float, iota: float):
+        self.space, self._tables = space, space._tables  # the same base functions
+        self.mu, self.iota = float(mu), float(iota)
+        n = space.modes
+        mass, stiff = space.gram(np.eye(n))
+        tip = space.coefficients @ space._table("phi", 0, np.array([1.0]))[:, 0]
+        turn = space.coefficients @ space._table("chi", 0, np.array([1.0]))[:, 0]
+        mass = mass + self.mu * np.outer(tip, tip) + self.iota * np.outer(turn, turn)
+        lam, vec = scipy.linalg.eigh(stiff, mass)
+        C = vec[:, :modes].T  # over the space's functions
+        x, w = _gauss()
+        phi = C @ space.coefficients @ space._table("phi", 0, x)
+        C /= np.sqrt(np.diag((phi * w) @ phi.T))[:, None]
+        lead = np.argmax(np.abs(C), axis=1)
+        C *= np.sign(C[np.arange(len(C)), lead])[:, None]
+        self.eigenvalues = lam[:modes]  # (omega / omega_ref)^2 of the loaded cantilever, ascending
+        self.coefficients = C @ space.coefficients  # over the space's base functions
+
+    def _base(self, kind, a, d, xi):
+        return self.space._base(kind, a, d, xi)
+
+
+def link_shapes(link, basis: str = "clamped-free", load: tuple[float, float] = (0.0, 0.0)) -> ShapeFunctions:
+    """The shape functions of a flexible link's section in ``basis`` (with the non-dimensional tip
+    ``load`` of ``"clamped-loaded"``)."""
+    if basis != "clamped-loaded":
+        load = (0.0, 0.0)
     if link.beam == "timoshenko":
         r = np.sqrt(min(link.section.Iy, link.section.Iz) / link.section.area)
         gamma = link.material.youngs_modulus / (link.material.shear_coefficient * link.material.shear_modulus)
-        return _shapes("timoshenko", link.modes, float(link.front_length / r), float(gamma))
-    return _shapes("euler-bernoulli", link.modes, None, None)
+        return _shapes("timoshenko", link.modes, float(link.front_length / r), float(gamma), basis, load)
+    return _shapes("euler-bernoulli", link.modes, None, None, basis, load)
+
+
+def section_shapes(spec, link, section: str = "front") -> ShapeFunctions:
+    """The shape functions of ``link``'s ``"front"`` or ``"tail"`` section in ``spec``: the front in the
+    link's ``basis`` (loaded by :func:`tip_load`), a flexible tail (whose end is free) clamped–free."""
+    if section != "front":
+        return link_shapes(link)
+    return link_shapes(link, link.basis, tip_load(spec, link) if link.basis == "clamped-loaded" else (0.0, 0.0))
+
+
+def tip_load(spec, link) -> tuple[float, float]:
+    """The tip load of ``link``'s clamped-loaded modes, non-dimensional: ``(mu, iota)``, the mass and the
+    rotary inertia the tip carries at rest over ``rho A l0`` and ``rho A l0^3`` of its front section.
+
+    The mass is the payload's and every outboard link's (its beam or body and its payload). The rotary
+    inertia, about the tip for the tip's turn in bending (the mean of its y and z axes), is the
+    payload's and that of the outboard links the tip turns with: across fixed and prismatic joints and
+    revolute joints that are locked or prescribed, up to the first free revolute joint (its link turns
+    freely about its axis, the turn of the tip's in-plane bending). Evaluated at the reference
+    configuration (every coordinate 0) with the spec's values; runtime parameters do not change it.
+    """
+    links = list(spec.links)
+    i = next(k for k, other in enumerate(links) if other is link)
+    rho_a_l = link.material.density * link.section.area * link.front_length
+    mass = link.payload.mass if link.payload is not None else 0.0
+    turn = _mean_bending(np.asarray(_inertia_matrix(link.payload.inertia))) if link.payload is not None else 0.0
+    R, o, rigid = np.eye(3), np.zeros(3), True  # the outboard collar's frame in this tip's, while it turns with it
+    for other in links[i + 1:]:
+        body = other.rigid_body()
+        mass += body.mass + (other.payload.mass if other.payload is not None else 0.0)
+        free_turn = other.has_revolute and other.revolute is not None and other.revolute.mode == "free"
+        rigid = rigid and not free_turn
+        if not rigid:
+            continue
+        R, o = R @ _rpy(other.offset.rpy), o + R @ np.asarray(other.offset.xyz, float)
+        parts = [(body.mass, np.asarray(body.com, float), np.asarray(_inertia_matrix(body.inertia)))]
+        if other.payload is not None:
+            parts.append((other.payload.mass, np.array([other.front_length, 0.0, 0.0]),
+                          np.asarray(_inertia_matrix(other.payload.inertia))))
+        for m, com, inertia in parts:
+            d = o + R @ com
+            turn += _mean_bending(R @ inertia @ R.T + m * (d @ d * np.eye(3) - np.outer(d, d)))
+        R, o = R, o + R @ np.array([other.front_length, 0.0, 0.0])  # on to its tip
+    return mass / rho_a_l, turn / (rho_a_l * link.front_length**2)
+
+
+def _mean_bending(inertia) -> float:
+    """The tip's turn in bending, about its y and z axes alike: the mean of those entries."""
+    return 0.5 * float(inertia[1, 1] + inertia[2, 2])
+
+
+def _inertia_matrix(entries):
+    ixx, iyy, izz, ixy, ixz, iyz = entries
+    return ((ixx, ixy, ixz), (ixy, iyy, iyz), (ixz, iyz, izz))
+
+
+def _rpy(rpy):
+    r, p, y = rpy
+    cr, sr, cp, sp_, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    ry = np.array([[cp, 0.0, sp_], [0.0, 1.0, 0.0], [-sp_, 0.0, cp]])
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    return rz @ ry @ rx
 
 
 @functools.lru_cache(maxsize=64)
-def _shapes(theory, modes, slenderness, gamma):
+def _shapes(theory, modes, slenderness, gamma, basis, load=(0.0, 0.0)):
     # the Timoshenko roots take a scan of the frequency equation: find them once per beam
-    return ShapeFunctions(theory, modes, slenderness, gamma)
+    return ShapeFunctions(theory, modes, slenderness, gamma, basis, load)
 
 
 _SHAPE_PARAM = re.compile(r"^(?P<link>[A-Za-z_]\w*)\.(?P<section>front|tail)\.(?P<kind>int|at1)\[(?P<key>[^\]]+)\]$")
@@ -282,5 +552,5 @@ def shape_param_value(spec, name: str) -> float:
     if not m:
         raise KeyError(f"{name!r} is not a shape parameter")
     link = next(link for link in spec.links if link.name == m["link"])
-    shapes = link_shapes(link)
+    shapes = section_shapes(spec, link, m["section"])
     return shapes.integral(m["key"]) if m["kind"] == "int" else shapes.at_tip(m["key"])

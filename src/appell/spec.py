@@ -66,6 +66,7 @@ __all__ = [
     "JOINTS",
     "MODES",
     "BEAMS",
+    "BASES",
     "TAILS",
 ]
 
@@ -79,6 +80,11 @@ TAILS = ("none", "rigid", "flexible")
 #: at second order in the deformation (M indefinite at sub-percent deflection on light joints); or the
 #: foreshortening map kept exact with the linear curvature (consistent at no order)
 STIFFENING = ("consistent", "second-order", "exact-map")
+#: mode basis of a flexible link's front section (the first is the default): the modes of the cantilever
+#: carrying at its tip the mass and rotary inertia outboard (the clamped–free modes at a bare tip); the
+#: clamped–free modes; clamped–free modes with the static shapes of a tip force and moment
+#: (see :mod:`appell.shapes`)
+BASES = ("clamped-loaded", "clamped-free", "static-correction")
 
 _ZERO3 = (0.0, 0.0, 0.0)
 _ZERO6 = (0.0,) * 6
@@ -289,7 +295,7 @@ class Link:
     ``length`` is the total beam length L (m), ``front_length`` the collar-to-tip
     distance l0 at eta = 0 (m).  A rigid link's mass is ``body``, or the beam
     made of ``material`` and ``section``; a link with neither is massless.
-    ``modes``, ``tail``, ``rotary_inertia``, ``stiffening`` and ``damping`` are
+    ``modes``, ``basis``, ``tail``, ``rotary_inertia``, ``stiffening`` and ``damping`` are
     for flexible beams and are not used by rigid ones.
 
     A joint with a revolute (prismatic) part and no ``revolute`` (``prismatic``)
@@ -309,6 +315,7 @@ class Link:
     section: Section | None = None
     payload: Payload | None = None
     modes: int = 0
+    basis: str = BASES[0]  # one of BASES
     tail: str = "none"
     rotary_inertia: bool = False
     stiffening: bool | str = False  # False, or one of STIFFENING (True means the first)
@@ -697,6 +704,7 @@ _LINK = {
     "payload": Sub(_PAYLOAD, Payload),
     "tip_load": Sub(_TIP_LOAD, TipLoad),
     "modes": Integer(0, lower=0),
+    "basis": Choice(BASES, BASES[0]),
     "tail": Choice(TAILS, "none"),
     "rotary_inertia": Boolean(False),
     "stiffening": Switch(STIFFENING, STIFFENING[0], False),
