@@ -73,8 +73,8 @@ def in_plane(modes):
 
 def test_tip_mass_equal_to_the_beam_two_modes(build_model):
     """A clamped beam with a tip mass equal to its own mass: with 2 modes in the default basis both
-    frequencies within 1e-4 of the frequency equation (measured 1e-11); the clamped–free basis is 1.9 %
-    off on the second (and 1e-2 on the first)."""
+    frequencies within 1e-4 of the frequency equation (measured 1e-13 through the compiled model); the
+    clamped–free basis is 1.9 % off on the second (and 1e-2 on the first)."""
     b = tip_mass_betas(1.0, 2)
     ref = np.array(b) ** 2 * math.sqrt(ALU["youngs_modulus"] * STRIP["Iz"] / (RHO_A * 1.0**4))
     errors = {}
@@ -111,39 +111,52 @@ def test_free_chain_four_modes_meets_the_target(build_model):
 @pytest.mark.parametrize("mu", [0.2, 1.0, 5.0])
 def test_loaded_modes_are_the_closed_form_tip_mass_modes(mu):
     """Euler–Bernoulli with a tip mass: the clamped-loaded functions are the eigenfunctions in closed form
-    and their eigenvalues the frequency equation's (1e-10). A Ritz mode meets the tip's natural conditions
-    only in the limit, so each derivative converges more slowly: the first two modes within ``3e-7 * 10^d``
-    of their size in the ``d``-th derivative (measured at mu = 1: 3e-12 ... 2e-6 and 4e-9 ... 8e-5)."""
-    n = 3
+    (to 1e-10 of their size, every derivative to the third; measured 1e-15 ... 6e-12) and their
+    frequencies the frequency equation's (1e-13)."""
+    n = 4
     sf = ShapeFunctions("euler-bernoulli", n, basis="clamped-loaded", load=(mu, 0.0))
     betas = tip_mass_betas(mu, n)
     x, _ = gauss(97)
-    for j, b in enumerate(betas[:2], start=1):
+    for j, b in enumerate(betas, start=1):
+        assert abs(sf.eb.omega_nondim(j) / b**2 - 1.0) < 1e-13, (mu, j)
         for d in range(4):
             ours, ref = sf("phi", j, d, x), tip_mass_mode(b, x, d)
-            sign = np.sign(np.dot(ours, ref))
-            assert np.abs(ours - sign * ref).max() < 3e-7 * 10**d * b**d, (mu, j, d)
-    assert np.allclose(np.sqrt(sf.ritz.eigenvalues), np.array(betas) ** 2, rtol=1e-10, atol=0)
+            assert np.abs(ours - np.sign(np.dot(ours, ref)) * ref).max() < 1e-10 * b**d, (mu, j, d)
 
 
 def test_loaded_modes_meet_the_natural_tip_conditions():
-    """The first Ritz mode meets the loaded tip's natural conditions, which nothing imposes, to 3e-5 of the
-    terms' size (they hold only in the limit of the space). Euler–Bernoulli: ``phi''(1) = lambda iota
-    phi'(1)``, ``phi'''(1) = -lambda mu phi(1)``. Timoshenko: ``chi'(1) = lambda iota chi(1)``,
-    ``(s^2/gamma)(phi'(1) - chi(1)) = lambda mu phi(1)``."""
+    """The loaded tip's conditions, with a rotary inertia too, to 1e-12 of the terms' size. Euler–Bernoulli:
+    ``phi''(1) = lambda iota phi'(1)``, ``phi'''(1) = -lambda mu phi(1)`` with ``lambda = beta^4``.
+    Timoshenko: ``chi'(1) = lambda iota chi(1)``, ``(s^2/gamma)(phi'(1) - chi(1)) = lambda mu phi(1)`` with
+    ``lambda = b^2``; both clamped (``phi(0) = chi(0) = 0`` to 1e-13)."""
     mu, iota = 0.7, 0.02
     eb = ShapeFunctions("euler-bernoulli", 3, basis="clamped-loaded", load=(mu, iota))
-    lam = eb.ritz.eigenvalues[0]
-    f = [float(eb("phi", 1, d, 1.0)) for d in range(4)]
-    assert abs(f[2] - lam * iota * f[1]) < 3e-5 * abs(lam * iota * f[1]), f
-    assert abs(f[3] + lam * mu * f[0]) < 3e-5 * abs(lam * mu * f[0]), f
+    for j in (1, 2, 3):
+        lam = eb.eb.omega_nondim(j) ** 2
+        f = [float(eb("phi", j, d, 1.0)) for d in range(4)]
+        assert abs(f[2] - lam * iota * f[1]) < 1e-12 * abs(lam * iota * f[1]), (j, f)
+        assert abs(f[3] + lam * mu * f[0]) < 1e-12 * abs(lam * mu * f[0]), (j, f)
+        assert abs(float(eb("phi", j, 0, 0.0))) < 1e-13 and abs(float(eb("phi", j, 1, 0.0))) < 1e-12
     s, gamma = 25.0, TBT_GAMMA
     tbt = ShapeFunctions("timoshenko", 3, s, gamma, basis="clamped-loaded", load=(mu, iota))
-    lam = tbt.ritz.eigenvalues[0]
-    phi, dphi = float(tbt("phi", 1, 0, 1.0)), float(tbt("phi", 1, 1, 1.0))
-    chi, dchi = float(tbt("chi", 1, 0, 1.0)), float(tbt("chi", 1, 1, 1.0))
-    assert abs(dchi - lam * iota * chi) < 3e-5 * abs(lam * iota * chi)
-    assert abs(s**2 / gamma * (dphi - chi) - lam * mu * phi) < 3e-5 * abs(lam * mu * phi)
+    for j in (1, 2, 3):
+        lam = tbt.tbt.omega_nondim(j) ** 2
+        phi, dphi = float(tbt("phi", j, 0, 1.0)), float(tbt("phi", j, 1, 1.0))
+        chi, dchi = float(tbt("chi", j, 0, 1.0)), float(tbt("chi", j, 1, 1.0))
+        assert abs(dchi - lam * iota * chi) < 1e-12 * abs(lam * iota * chi), j
+        assert abs(s**2 / gamma * (dphi - chi) - lam * mu * phi) < 1e-12 * abs(lam * mu * phi), j
+        assert abs(float(tbt("phi", j, 0, 0.0))) < 1e-13 and abs(float(tbt("chi", j, 0, 0.0))) < 1e-13
+
+
+def test_slender_timoshenko_modes_keep_their_clamp():
+    """The higher clamped–free Timoshenko modes of a slender beam (L/r = 857, the 12 below 1300) stay
+    clamped to 1e-12 and normalised to 1e-13 (written with cosh and sinh, the 7th missed phi(0) = 0 by 3e-5
+    and the 11th by 1.5)."""
+    tbt = shapes.TimoshenkoShapes(857.3, 3.23, 12)
+    x, w = shapes._gauss()
+    for j in range(1, 13):
+        assert abs(float(tbt.shape("phi", j, 0, 0.0))) < 1e-12 and abs(float(tbt.shape("chi", j, 0, 0.0))) < 1e-12
+        assert abs(np.sum(w * tbt.shape("phi", j, 0, x) ** 2) - 1.0) < 1e-13
 
 
 def test_timoshenko_tip_mass_two_modes_against_finite_elements(build_model):

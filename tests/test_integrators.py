@@ -207,17 +207,36 @@ def test_radau5_meets_its_tolerance_on_a_known_solution(two_inertia):
         assert np.max(np.abs(delta - delta0 * np.cos(omega * r.t))) < bound * delta0, rtol
 
 
-def test_scipys_implicit_methods_get_the_analytic_jacobian(presets):
+def test_scipys_implicit_methods_get_the_analytic_jacobian(presets, monkeypatch):
+    """Radau, BDF and LSODA are handed the compiled Jacobian (and call it: once per ``njev``); ``jac=None``
+    gives scipy's finite differences, to the same solution."""
+    import importlib
+
+    sim = importlib.import_module("appell.simulate")
+    real, seen = sim.solve_ivp, {}
+
+    def spy(f, t_span, x0, **kw):
+        jac = kw.get("jac")
+        seen.update(jac=jac, calls=0)
+        if callable(jac):
+            def counted(t, x):
+                seen["calls"] += 1
+                return jac(t, x)
+
+            kw["jac"] = counted
+        return real(f, t_span, x0, **kw)
+
+    monkeypatch.setattr(sim, "solve_ivp", spy)
     model = presets["rotating_extending_link"]
     kw = dict(rtol=1e-8, atol=1e-11, samples=21)
     analytic = appell.simulate(model, (0.0, 0.2), method="Radau", **kw)
+    assert callable(seen["jac"]) and seen["calls"] == analytic.stats["njev"] >= 1
     numeric = appell.simulate(model, (0.0, 0.2), method="Radau", jac=None, **kw)
+    assert seen["jac"] is None and numeric.stats["njev"] >= 1
     assert _rel(analytic.x, numeric.x) < 1e-6
-    n = len(model.x_names)
-    # finite differences cost n rhs calls per Jacobian; the analytic one none
-    assert numeric.stats["nfev"] - analytic.stats["nfev"] >= n * numeric.stats["njev"] * 0.5
     for method in ("BDF", "LSODA"):
         r = appell.simulate(model, (0.0, 0.2), method=method, **kw)
+        assert callable(seen["jac"]) and seen["calls"] >= 1, method
         assert r.stats["njev"] >= 1 and _rel(r.x, analytic.x) < 1e-5, method
 
 

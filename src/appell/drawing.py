@@ -53,7 +53,8 @@ def _section(shapes, l, a, b, stiffening, xi):
     if stiffening == "consistent":  # and the fourth-order part, -1/8 int_0^x (v'^2 + w'^2)^2
         x, wts = _gauss()
         nodes = np.outer(xi, x)
-        s2 = sum((shapes("phi", j + 1, 1, nodes) * c / l) ** 2 for plane in (a, b) for j, c in enumerate(plane))
+        s2 = sum(sum(shapes("phi", j + 1, 1, nodes) * c for j, c in enumerate(plane)) ** 2 / l**2
+                 for plane in (a, b) if len(plane))  # v'^2 + w'^2
         u -= l * xi * np.sum(wts * np.asarray(s2) ** 2, axis=1) / 8 if len(a) + len(b) else 0.0
     return np.column_stack([xi * l + u, v, w])
 

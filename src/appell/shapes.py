@@ -18,7 +18,7 @@ imports sympy.
 
 The basis functions ``phiJ`` of a section are one of three mode bases (the link's ``basis``):
 the modes of the cantilever loaded at its tip by what it carries (``"clamped-loaded"``, the
-default: :class:`ClampedLoaded`, with the load of :func:`tip_load`), the clamped–free modes, or
+default: :class:`LoadedEulerBernoulli` or :class:`TimoshenkoShapes` with the load of :func:`tip_load`), the clamped–free modes, or
 clamped–free modes with the static shapes of a tip force and moment (:class:`StaticCorrection`).
 The generated code does not depend on the choice: it only changes the shape integrals.
 
@@ -90,7 +90,8 @@ class TimoshenkoShapes:
         Psi'' + (s^2/gamma)(V' - Psi) + (b^2/s^2) Psi = 0,   V'' - Psi' + (gamma b^2/s^2) V = 0
 
     have, below the cut-off ``b < s^2 / sqrt(gamma)``, the solutions
-    ``V = C1 cosh(alpha xi) + C2 sinh(alpha xi) + C3 cos(beta xi) + C4 sin(beta xi)``
+    ``V = C1 cosh(alpha xi) + C2 sinh(alpha xi) + C3 cos(beta xi) + C4 sin(beta xi)`` (computed with
+    decaying exponentials in place of cosh and sinh, :meth:`_fields`)
     with ``alpha^2, beta^2 = -/+ b^2 (1 + gamma) / (2 s^2) + b sqrt(b^2 (gamma - 1)^2 / (4 s^4) + 1)``.
     Clamped at 0 (``V = Psi = 0``) and free at 1 (``Psi' = 0``, ``V' - Psi = 0``):
     the frequency equation is the determinant of that 4x4 system; each root's
@@ -99,10 +100,10 @@ class TimoshenkoShapes:
     ``v = phi a``).
     """
 
-    def __init__(self, slenderness: float, gamma: float, n: int, at_most: bool = False):
+    def __init__(self, slenderness: float, gamma: float, n: int, tip: tuple[float, float] = (0.0, 0.0)):
         self.s, self.gamma, self.n = float(slenderness), float(gamma), int(n)
-        self.b = self._roots(at_most)
-        self.n = len(self.b)
+        self.mu, self.iota = map(float, tip)
+        self.b = self._roots()
         self.coef = [self._coefficients(b) for b in self.b]
 
     def _wave_numbers(self, b):
@@ -114,30 +115,37 @@ class TimoshenkoShapes:
         return np.sqrt(alpha2), np.sqrt(beta2)
 
     def _fields(self, b, xi, coef, d=0):
-        """Deflection and rotation (non-dimensional) from the four constants, d-th derivative."""
+        """Deflection and rotation (non-dimensional) from the four constants, d-th derivative.
+
+        The hyperbolic part is written with the decaying exponentials ``exp(-alpha xi)`` and
+        ``exp(alpha (xi - 1))`` (not cosh and sinh, which reach ``exp(alpha)`` and cancel), so that the
+        boundary matrix stays well conditioned and the higher modes keep their digits (with cosh and
+        sinh a slender beam's 7th mode missed ``phi(0) = 0`` by 3e-5)."""
         alpha, beta = self._wave_numbers(b)
         s2, g = self.s**2, self.gamma
         c1, c2, c3, c4 = coef
-        # deflection phi = C1 cosh(alpha x) + C2 sinh(alpha x) + C3 cos(beta x) + C4 sin(beta x)
-        # rotation chi  = k1 (C1 sinh + C2 cosh) + k2 (-C3 sin + C4 cos)   (non-dimensional psi l)
+        # deflection phi = C1 exp(-alpha x) + C2 exp(alpha (x - 1)) + C3 cos(beta x) + C4 sin(beta x)
+        # rotation chi  = k1 (-C1 exp(-alpha x) + C2 exp(alpha (x - 1))) + k2 (-C3 sin + C4 cos)
         k1 = (alpha**2 + g * b**2 / s2) / alpha
         k2 = (beta**2 - g * b**2 / s2) / beta
-        ax, bx = alpha * xi, beta * xi
-        ch, sh = np.cosh(ax), np.sinh(ax)
+        bx = beta * xi
+        e1 = (-alpha) ** d * np.exp(-alpha * xi)
+        e2 = alpha**d * np.exp(alpha * (xi - 1.0))
         co, si = np.cos(bx), np.sin(bx)
-        # d-th derivatives: cosh <-> sinh alternate; (cos, sin) turn by a quarter period each time
-        even = d % 2 == 0
-        ch_d, sh_d = (ch, sh) if even else (sh, ch)
+        # (cos, sin) turn by a quarter period with each derivative
         cos_d = [co, -si, -co, si][d % 4]
         sin_d = [si, co, -si, -co][d % 4]
-        phi = alpha**d * (c1 * ch_d + c2 * sh_d) + beta**d * (c3 * cos_d + c4 * sin_d)
-        chi = k1 * alpha**d * (c1 * sh_d + c2 * ch_d) + k2 * beta**d * (-c3 * sin_d + c4 * cos_d)
+        phi = c1 * e1 + c2 * e2 + beta**d * (c3 * cos_d + c4 * sin_d)
+        chi = k1 * (-c1 * e1 + c2 * e2) + k2 * beta**d * (-c3 * sin_d + c4 * cos_d)
         return phi, chi
 
     def _bc_matrix(self, b):
-        """Clamped at 0 (phi = chi = 0), free at 1 (moment chi' = 0, shear phi' - chi = 0); for an array of
-        ``b``, the matrices stacked along the first axis."""
+        """Clamped at 0 (phi = chi = 0), free at 1 (moment chi' = 0, shear phi' - chi = 0), or loaded there
+        by the tip mass ``mu`` and rotary inertia ``iota`` (over ``rho A l`` and ``rho A l^3``):
+        ``chi' = b^2 iota chi`` and ``phi' - chi = (gamma / s^2) b^2 mu phi``; for an array of ``b``, the
+        matrices stacked along the first axis."""
         entries = []
+        b2 = np.asarray(b, float) ** 2
         for xi, kind in ((0.0, "clamped"), (1.0, "free")):
             cols = []
             for e in np.eye(4):
@@ -146,7 +154,8 @@ class TimoshenkoShapes:
                     cols.append((phi, chi))
                 else:
                     dphi, dchi = self._fields(b, xi, e, d=1)
-                    cols.append((dchi, dphi - chi))
+                    cols.append((dchi - b2 * self.iota * chi,
+                                 dphi - chi - self.gamma / self.s**2 * b2 * self.mu * phi))
             entries.append([c[0] for c in cols])
             entries.append([c[1] for c in cols])
         shape = np.shape(b)
@@ -156,9 +165,9 @@ class TimoshenkoShapes:
     def _det(self, b):
         return np.linalg.det(self._bc_matrix(b))
 
-    def _roots(self, at_most=False):
-        """The first ``n`` roots (``at_most``: those of them below the cut-off), bracketed by sign changes
-        of the determinant on a grid finer than their spacing (about ``2 pi sqrt(b)``), a block at a time."""
+    def _roots(self):
+        """The first ``n`` roots, bracketed by sign changes of the determinant on a grid finer than their
+        spacing (about ``2 pi sqrt(b)``), a block at a time."""
         roots, b = [], 0.5
         cutoff = self.s**2 / np.sqrt(self.gamma)
         f0 = self._det(b)
@@ -176,8 +185,6 @@ class TimoshenkoShapes:
                         return roots
                 b, f0 = b1, f1
             if beyond.any():
-                if at_most:
-                    return roots
                 raise ValueError(
                     f"only {len(roots)} Timoshenko modes lie below the cut-off frequency at slenderness "
                     f"{self.s:.3g}; use modes = {max(len(roots), 1)} or a more slender beam")
@@ -239,7 +246,8 @@ class ShapeFunctions:
     ``basis`` (:data:`BASES`):
 
     * ``"clamped-loaded"``: the modes of the cantilever carrying the tip mass ``load[0]`` and rotary inertia
-      ``load[1]`` (non-dimensional, :class:`ClampedLoaded`); with no load, the clamped–free modes themselves;
+      ``load[1]`` (non-dimensional; :class:`LoadedEulerBernoulli`, or :class:`TimoshenkoShapes` with a
+      ``tip``), exact; with no load, the clamped–free modes themselves;
     * ``"clamped-free"``: the clamped–free modes;
     * ``"static-correction"``: the first ``modes - 2`` clamped–free modes and the static shapes of a unit
       tip force and a unit tip moment (the force's alone for ``modes = 1``), as the Ritz modes of the bare
@@ -253,36 +261,27 @@ class ShapeFunctions:
         if basis == "clamped-loaded" and not any(load):
             basis = "clamped-free"  # nothing on the tip: the clamped–free modes are the loaded ones
         self.theory, self.basis, self.modes = theory, basis, int(modes)
-        if basis == "clamped-free":
-            cf = modes
-        elif basis == "static-correction":
-            cf = max(modes - 2, 0)
-        else:
-            cf = modes + _LOADED_EXTRA
+        kept = max(modes - 2, 0) if basis == "static-correction" else modes
+        tip = load if basis == "clamped-loaded" else (0.0, 0.0)
         if theory == "timoshenko":
-            self.tbt = TimoshenkoShapes(slenderness, gamma, cf, at_most=basis == "clamped-loaded")
-            if self.tbt.n + 2 < modes:
-                raise ValueError(
-                    f"only {self.tbt.n} Timoshenko modes lie below the cut-off frequency at slenderness "
-                    f"{float(slenderness):.3g}; use modes = {self.tbt.n + 2} or fewer, or a more slender beam")
-            cf = self.tbt.n
-        if basis == "static-correction":
-            self.ritz = StaticCorrection(self._clamped_free, modes, cf, theory, slenderness, gamma)
+            self.tbt = TimoshenkoShapes(slenderness, gamma, kept, tip)
         elif basis == "clamped-loaded":
-            space = StaticCorrection(self._clamped_free, cf + 2, cf, theory, slenderness, gamma)
-            self.ritz = ClampedLoaded(space, modes, *load)
+            self.eb = LoadedEulerBernoulli(modes, tip)
+        if basis == "static-correction":
+            self.ritz = StaticCorrection(self._clamped_free, modes, kept, theory, slenderness, gamma)
 
     def _clamped_free(self, kind, j, d, xi):
+        """Mode ``j`` of the beam without static shapes: clamped–free, or clamped-loaded."""
         if self.theory == "timoshenko":
             return self.tbt.shape(kind, j, d, xi)
         if kind == "chi":  # Euler–Bernoulli: the section turns with the slope
-            return eb_shape(j, d + 1, xi)
-        return eb_shape(j, d, xi)
+            d += 1
+        return self.eb.shape(j, d, xi) if self.basis == "clamped-loaded" else eb_shape(j, d, xi)
 
     def __call__(self, kind, j, d, xi):
-        if self.basis == "clamped-free":
-            return self._clamped_free(kind, j, d, xi)
-        return self.ritz(kind, j, d, xi)
+        if self.basis == "static-correction":
+            return self.ritz(kind, j, d, xi)
+        return self._clamped_free(kind, j, d, xi)
 
     def factor(self, f, xi):
         if f[0] == "xi":
@@ -317,12 +316,6 @@ class ShapeFunctions:
         for f in parse_key(key):
             value *= float(np.squeeze(self.factor(f, np.array([1.0]))))
         return value
-
-
-#: clamped–free modes beyond ``modes`` in the space the loaded modes are found in (with the two static
-#: shapes): a cantilever with a tip mass gets its first two frequencies to 1e-11 and its first two
-#: mode shapes to 1e-8 (their third derivatives to 1e-4)
-_LOADED_EXTRA = 10
 
 
 class _Combination:
@@ -422,40 +415,72 @@ class StaticCorrection(_Combination):
 _GRAM_FIELDS = (("phi", 0), ("phi", 1), ("chi", 0), ("chi", 1))
 
 
-class ClampedLoaded(_Combination):
-    """Modes of the cantilever clamped at its joint and carrying at its tip a point mass ``mu`` and a
-    rotary inertia ``iota`` (non-dimensional: over ``rho A l`` and ``rho A l^3`` of the section at its
-    reference length), "clamped-mass" modes (Bellezza, Lanari & Ulivi 1990; De Luca & Siciliano 1991).
+class LoadedEulerBernoulli:
+    """Modes of the Euler–Bernoulli cantilever clamped at 0 and carrying at 1 a point mass ``mu`` and a
+    rotary inertia ``iota`` (over ``rho A l`` and ``rho A l^3``), "clamped-mass" modes (Bellezza, Lanari &
+    Ulivi 1990; De Luca & Siciliano 1991), exact.
 
-    They are found as the Ritz modes, with the tip's kinetic energy ``mu phi(1)^2 + iota chi(1)^2`` added
-    to the mass, in ``space`` (a :class:`StaticCorrection` of ``modes + 10`` clamped–free modes (fewer where a Timoshenko beam's cut-off comes first) and both
-    static shapes, which holds the loaded eigenfunctions to far below the quadrature's accuracy): the
-    first ``modes`` eigenvectors, normalised to ``int phi^2 = 1``, each signed like the clamped–free mode
-    it continues (its largest overlap among the space's modes, positive). Exact modes of a clamped beam
-    with a tip mass; for a tip carrying further links, modes of the beam under their inertia at rest,
-    which the coordinates then correct.
+    ``phi = C1 exp(-beta xi) + C2 exp(beta (xi - 1)) + C3 cos(beta xi) + C4 sin(beta xi)`` (the decaying
+    exponentials keep the boundary matrix well conditioned), clamped at 0 (``phi = phi' = 0``) and
+    loaded at 1: ``phi''(1) = beta^4 iota phi'(1)``, ``phi'''(1) = -beta^4 mu phi(1)``. The roots ``beta_j``
+    of the boundary determinant give ``omega_j = beta_j^2 sqrt(E I / (rho A l^4))``; each mode is
+    normalised to ``int_0^1 phi^2 = 1`` with the clamped–free modes' tip signs ``(-1)^(j+1)``.
     """
 
-    def __init__(self, space: StaticCorrection, modes: int, mu: float, iota: float):
-        self.space, self._tables = space, space._tables  # the same base functions
-        self.mu, self.iota = float(mu), float(iota)
-        n = space.modes
-        mass, stiff = space.gram(np.eye(n))
-        tip = space.coefficients @ space._table("phi", 0, np.array([1.0]))[:, 0]
-        turn = space.coefficients @ space._table("chi", 0, np.array([1.0]))[:, 0]
-        mass = mass + self.mu * np.outer(tip, tip) + self.iota * np.outer(turn, turn)
-        lam, vec = scipy.linalg.eigh(stiff, mass)
-        C = vec[:, :modes].T  # over the space's functions
-        x, w = _gauss()
-        phi = C @ space.coefficients @ space._table("phi", 0, x)
-        C /= np.sqrt(np.diag((phi * w) @ phi.T))[:, None]
-        lead = np.argmax(np.abs(C), axis=1)
-        C *= np.sign(C[np.arange(len(C)), lead])[:, None]
-        self.eigenvalues = lam[:modes]  # (omega / omega_ref)^2 of the loaded cantilever, ascending
-        self.coefficients = C @ space.coefficients  # over the space's base functions
+    def __init__(self, n: int, tip: tuple[float, float]):
+        self.n = int(n)
+        self.mu, self.iota = map(float, tip)
+        self.beta = self._roots()
+        self.coef = [self._coefficients(b, j) for j, b in enumerate(self.beta, start=1)]
 
-    def _base(self, kind, a, d, xi):
-        return self.space._base(kind, a, d, xi)
+    @staticmethod
+    def _value(beta, xi, coef, d=0):
+        beta = np.asarray(beta, float)
+        c1, c2, c3, c4 = coef
+        x = beta * xi
+        trig = [(np.cos(x), np.sin(x)), (-np.sin(x), np.cos(x)), (-np.cos(x), -np.sin(x)),
+                (np.sin(x), -np.cos(x))][d % 4]
+        return (c1 * (-beta) ** d * np.exp(-x) + c2 * beta**d * np.exp(beta * (xi - 1.0))
+                + beta**d * (c3 * trig[0] + c4 * trig[1]))
+
+    def _bc_matrix(self, beta):
+        """Rows: ``phi(0)``, ``phi'(0)``, the moment and the shear conditions at 1; columns: the four
+        constants; for an array of ``beta``, stacked along the first axis."""
+        beta = np.asarray(beta, float)
+        b4 = beta**4
+        cols = []
+        for e in np.eye(4):
+            v = {(xi, d): self._value(beta, xi, e, d) for xi, d in ((0.0, 0), (0.0, 1), (1.0, 0), (1.0, 1),
+                                                                   (1.0, 2), (1.0, 3))}
+            cols.append((v[0.0, 0], v[0.0, 1], v[1.0, 2] - b4 * self.iota * v[1.0, 1],
+                         v[1.0, 3] + b4 * self.mu * v[1.0, 0]))
+        out = np.array([[np.broadcast_to(r, beta.shape) for r in col] for col in cols])  # [column][row]
+        return np.moveaxis(out, (1, 0), (-2, -1))
+
+    def _det(self, beta):
+        return np.linalg.det(self._bc_matrix(beta))
+
+    def _roots(self):
+        grid = np.arange(0.05, (self.n + 2) * np.pi, 0.01)
+        values = self._det(grid)
+        found = [brentq(self._det, a, b, xtol=1e-15) for a, b, fa, fb in zip(grid, grid[1:], values, values[1:])
+                 if np.sign(fa) != np.sign(fb)]
+        return found[: self.n]
+
+    def _coefficients(self, beta, j):
+        _, _, vt = np.linalg.svd(self._bc_matrix(beta))
+        coef = vt[-1]
+        x, w = _gauss()
+        coef = coef / np.sqrt(np.sum(w * self._value(beta, x, coef) ** 2))
+        tip = float(self._value(beta, 1.0, coef))
+        return coef if np.sign(tip) == (-1) ** (j + 1) else -coef
+
+    def omega_nondim(self, j):
+        """``beta_j^2``: ``omega_j = beta_j^2 sqrt(E I / (rho A l^4))``."""
+        return self.beta[j - 1] ** 2
+
+    def shape(self, j, d, xi):
+        return self._value(self.beta[j - 1], np.asarray(xi, float), self.coef[j - 1], d)
 
 
 def link_shapes(link, basis: str = "clamped-free", load: tuple[float, float] = (0.0, 0.0)) -> ShapeFunctions:
