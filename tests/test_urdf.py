@@ -149,10 +149,10 @@ def test_urdf_errors_name_what_to_fix(odd, tmp_path):
         appell.Spec.from_urdf(tmp_path / "none.urdf")
     bad = tmp_path / "bad.urdf"
     bad.write_text("just some text, not XML")
-    with pytest.raises(SpecError, match="not a readable URDF"):
+    with pytest.raises(SpecError, match=r"line 1: not well-formed XML"):
         appell.Spec.from_urdf(bad)
-    bad.write_text("<robot name='x'><link name='a'></robot")  # the parser recovers: a chain with no joint
-    with pytest.raises(SpecError, match="nothing to move"):
+    bad.write_text("<robot name='x'>\n<link name='a'></robot")  # yourdfpy would recover: a chain with no joint
+    with pytest.raises(SpecError, match=r"line 2: not well-formed XML"):
         appell.Spec.from_urdf(bad)
     with pytest.raises(SpecError, match="'nowhere' is not a link"):
         appell.Spec.from_urdf(odd, tip="nowhere")
@@ -195,3 +195,124 @@ def test_named_points_of_a_spec_and_their_errors():
         d = {**base, "link": [{**base["link"][0], "points": bad}]}
         with pytest.raises(SpecError, match=words):
             appell.Spec.from_dict(d)
+
+
+UR3 = ROBOTS / "ur_description" / "urdf" / "ur3_robot.urdf"
+AL_BEAM = {"beam": "euler-bernoulli", "modes": 1, "tail": "none",
+           "material": {"density": 2700.0, "youngs_modulus": 7.0e10}, "section": {"area": 4.0e-4, "Iy": 2e-8, "Iz": 2e-8}}
+
+
+def ur3_with_beams(pm, links=(("upper_arm_link", "shoulder_lift_joint", "elbow_joint"),
+                              ("forearm_link", "elbow_joint", "wrist_1_joint"))):
+    """Pinocchio's UR3 with each overlaid link's inertia replaced by the beam's: a line of mass normal to the
+    joint's axis, from the axis to the next joint."""
+    for _, joint, after in links:
+        p = pm.jointPlacements[pm.getJointId(after)].translation  # the next joint in this joint's frame
+        axis = np.array([0.0, 1.0, 0.0])  # both UR3 axes are y
+        c = (p @ axis) * axis
+        length = np.linalg.norm(p - c)
+        e = (p - c) / length
+        m = 2700.0 * 4.0e-4 * length
+        pm.inertias[pm.getJointId(joint)] = pin.Inertia(m, c + e * length / 2, m * length**2 / 12 * (np.eye(3) -
+                                                                                                     np.outer(e, e)))
+    return pm
+
+
+@pytest.fixture(scope="module")
+def ur3_flexible():
+    spec = appell.Spec.from_urdf(UR3, overlay={"forearm_link": AL_BEAM, "upper_arm_link": AL_BEAM})
+    return spec, appell.build(spec), ur3_with_beams(pin.buildModelFromUrdf(str(UR3)))
+
+
+def test_an_overlay_beam_runs_from_its_joint_to_the_next_one(ur3_flexible):
+    """UR3's forearm: the collar x of the axis alignment is normal to the line from the elbow to wrist_1; the
+    upper arm: the elbow sits 0.0925 m along the shoulder's axis. The beams must point at the next joint,
+    which must sit at their tips."""
+    spec, model, pm = ur3_flexible
+    forearm = next(link for link in spec.links if link.name == "forearm_link")
+    upper = next(link for link in spec.links if link.name == "upper_arm_link")
+    assert forearm.front_length == pytest.approx(0.21325, abs=1e-12) and forearm.length == forearm.front_length
+    assert upper.front_length == pytest.approx(0.24365, abs=1e-12)
+    pd = pm.createData()
+    rigid = [k for k, n in enumerate(model.q_names) if n.endswith(".q")]
+    n = len(model.q_names)
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        q = rng.uniform(-2.0, 2.0, 6)
+        x = np.zeros(2 * n)
+        x[rigid] = q
+        pin.forwardKinematics(pm, pd, q)
+        pts = model.points(0.0, x)
+        for link, joint, after in (("forearm_link", "elbow_joint", "wrist_1_joint"),
+                                   ("upper_arm_link", "shoulder_lift_joint", "elbow_joint")):
+            at = pd.oMi[pm.getJointId(after)].translation
+            assert np.max(np.abs(pts[f"{link}.tip"] - at)) < 1e-14, link  # the next joint at the beam's tip
+            beam = pts[f"{link}.tip"] - pts[f"{link}.collar"]
+            axis = pd.oMi[pm.getJointId(joint)].rotation[:, 1]
+            assert abs(beam @ axis) < 1e-14  # normal to the joint's axis
+            to_next = at - pd.oMi[pm.getJointId(joint)].translation
+            assert np.linalg.norm(np.cross(beam, to_next - (to_next @ axis) * axis)) < 1e-14  # aimed at it
+
+
+def test_an_undeflected_overlay_beam_equals_pinocchio_with_the_beams_inertia(ur3_flexible):
+    """At zero deflection and deflection rate the rigid coordinates' rows of M and f are those of the rigid
+    arm whose links are the beams."""
+    _, model, pm = ur3_flexible
+    pd = pm.createData()
+    rigid = [k for k, n in enumerate(model.q_names) if n.endswith(".q")]
+    n = len(model.q_names)
+    rng = np.random.default_rng(6)
+    for _ in range(3):
+        q, v = rng.uniform(-2.0, 2.0, 6), rng.normal(size=6)
+        x = np.zeros(2 * n)
+        x[rigid], x[n + np.array(rigid)] = q, v
+        M = pin.crba(pm, pd, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        assert np.max(np.abs(model.mass_matrix(0.0, x)[np.ix_(rigid, rigid)] - M)) < 1e-10 * np.max(np.abs(M))
+        nle = pin.nonLinearEffects(pm, pd, q, v)
+        f = -model.forcing(0.0, x, u=np.zeros(n))[rigid]
+        assert np.max(np.abs(f - nle)) < 1e-10 * np.max(np.abs(nle))
+
+
+def test_stiff_overlay_beams_move_as_pinocchios_rigid_arm(ur3_flexible):
+    """The rigid limit: falling under gravity for 0.2 s, the joint angles approach Pinocchio's rigid arm as
+    1/E (4e-6 rad at E = 70 GPa)."""
+    from scipy.integrate import solve_ivp
+
+    _, model, pm = ur3_flexible
+    pd = pm.createData()
+    q0 = np.array([0.3, -1.0, 1.2, -0.5, 0.8, 0.1])
+    ref = solve_ivp(lambda t, s: np.concatenate([s[6:], pin.aba(pm, pd, s[:6], s[6:], np.zeros(6))]), (0.0, 0.2),
+                    np.concatenate([q0, np.zeros(6)]), method="DOP853", rtol=1e-12, atol=1e-12).y[:6, -1]
+    rigid = [k for k, n in enumerate(model.q_names) if n.endswith(".q")]
+    x0 = np.zeros(len(model.x_names))
+    x0[rigid] = q0
+    errs = []
+    for E in (7.0e10, 7.0e11):
+        p = {"forearm_link.youngs_modulus": E, "upper_arm_link.youngs_modulus": E}
+        r = appell.simulate(model, (0.0, 0.2), x0=x0, p=p, method="dopri5", rtol=1e-10, atol=1e-12, samples=2)
+        errs.append(np.max(np.abs(r.x[-1, rigid] - ref)))
+    assert errs[0] < 1e-5 and errs[1] < errs[0] / 5, errs
+
+
+def test_an_overlay_beam_that_cannot_reach_the_next_joint_is_refused(odd, tmp_path):
+    with pytest.raises(SpecError, match=r"overlay.wrist_3_link: .*last link of the chain has no next joint"):
+        appell.Spec.from_urdf(UR3, overlay={"wrist_3_link": AL_BEAM})
+    with pytest.raises(SpecError, match=r"overlay.forearm_link.front_length: is 0.3, but the next joint is "
+                                        r"0.21325 m"):
+        appell.Spec.from_urdf(UR3, overlay={"forearm_link": {**AL_BEAM, "front_length": 0.3}})
+    # UR3's wrist_2 sits on wrist_1's axis: no beam normal to that axis reaches it
+    with pytest.raises(SpecError, match=r"overlay.wrist_1_link: the next joint lies on the axis"):
+        appell.Spec.from_urdf(UR3, overlay={"wrist_1_link": AL_BEAM})
+    for bad, words in ((5, r"overlay.forearm_link: expected a table of \[\[link\]\] keys"),
+                       ({"beam": "rigid", "front_length": 0.2}, r"overlay.forearm_link.front_length: a rigid link's "
+                                                                r"geometry comes from the URDF"),
+                       ({"offset": {"xyz": [0, 0, 0]}}, r"overlay.forearm_link.offset: the URDF sets")):
+        with pytest.raises(SpecError, match=words):
+            appell.Spec.from_urdf(UR3, overlay={"forearm_link": bad})
+    # the spec's own checks speak of the URDF link, not of link[2]
+    with pytest.raises(SpecError, match=r"overlay.forearm_link.section.area: .*needs area > 0"):
+        appell.Spec.from_urdf(UR3, overlay={"forearm_link": {**AL_BEAM, "section": {"area": 0.0, "Iy": 1e-8,
+                                                                                    "Iz": 1e-8}}})
+    with pytest.raises(SpecError, match=r"overlay: expected a dict"):
+        appell.Spec.from_urdf(UR3, overlay=[1, 2])
