@@ -90,8 +90,8 @@ def test_out_is_checked_before_the_run_and_results_are_not_overwritten(tmp_path)
 
 def test_bad_run_arguments_are_one_line_errors(tmp_path):
     spec = ROOT / "examples" / "cylindrical_arm.toml"
-    for args, fragment in ((("--t-end", "inf"), "t_span"), (("--method", "rk4", "--dt", "-0.01"), "dt"),
-                           (("--samples", "1"), "samples"), (("--jobs", "0"), "at least 1 job")):
+    for args, fragment in ((("--t-end", "inf"), "--t-end"), (("--method", "rk4", "--dt", "-0.01"), "--dt"),
+                           (("--samples", "1"), "--samples"), (("--jobs", "0"), "--jobs")):
         r = run("simulate", spec, "--out", tmp_path / "o", *args)
         assert r.returncode == 2 and "Traceback" not in r.stderr and fragment in r.stderr, (args, r.stderr)
 
@@ -109,7 +109,7 @@ def test_linearize_prints_the_eigenvalues_and_writes_the_state_space(tmp_path):
     assert again.returncode == 2 and "--force" in again.stderr
     for args, words in ((("--set", "boom.q=abc"), "not a number"), (("--set", "nothing=1"), "not a free coordinate"),
                         (("--output", "boom.nothing"), "is not a state, point or deflection"),
-                        (("--out", tmp_path / "ss.txt"), ".npz or a .json")):
+                        (("--out", tmp_path / "ss.txt"), ".npz or .json")):
         bad = run("linearize", spec, *args)
         assert bad.returncode == 2 and words in bad.stderr and "Traceback" not in bad.stderr, bad.stderr
 
@@ -155,7 +155,130 @@ def test_animate_writes_a_gif_from_a_simulation_or_a_result_csv(tmp_path):
     r = run("animate", spec, "--csv", tmp_path / "out" / "two_link_rp.csv", "--out", tmp_path / "b.gif",
             "--frames", "4")
     assert r.returncode == 0 and "4 frames" in r.stdout, r.stderr
-    for args, words in ((("--out", tmp_path / "a.gif"), "--force"), (("--out", tmp_path / "a.png"), ".gif, .mp4"),
+    for args, words in ((("--out", tmp_path / "a.gif"), "--force"), (("--out", tmp_path / "a.png"), ".gif or .mp4"),
                         (("--out", tmp_path / "c.gif", "--csv", tmp_path / "none.csv"), "cannot be read")):
         bad = run("animate", spec, *args)
         assert bad.returncode == 2 and words in bad.stderr and "Traceback" not in bad.stderr, bad.stderr
+
+
+@pytest.mark.parametrize("command, args, option", [
+    ("simulate", ("--samples", "0"), "--samples"), ("simulate", ("--method", "rk4", "--dt", "0"), "--dt"),
+    ("simulate", ("--rtol", "0"), "--rtol"), ("simulate", ("--atol", "-1e-9"), "--atol"),
+    ("simulate", ("--t-end", "0"), "--t-end"), ("simulate", ("--rtol", "nan"), "--rtol"),
+    ("modes", ("--count", "-2"), "--count"), ("modes", ("--count", "0"), "--count"),
+    ("linearize", ("--t", "nan"), "--t"), ("animate", ("--frames", "0"), "--frames"),
+    ("animate", ("--frames", "-3"), "--frames"), ("animate", ("--exaggerate", "inf"), "--frames|--exaggerate"),
+    ("sweep", ("--param", "arm.mass=1,2", "--samples", "0"), "--samples"),
+    ("sweep", ("--param", "arm.mass=1,2", "--threads", "0"), "--threads"),
+])
+def test_a_value_that_cannot_be_used_is_refused_with_its_option_before_any_work(tmp_path, command, args, option):
+    """Zero, negative and nan values were replaced by the spec's defaults (``args.x or spec``) or failed late."""
+    out = {"animate": ("--out", tmp_path / "a.gif"), "sweep": ("--out", tmp_path / "s.zarr")}.get(command, ())
+    r = run(command, ROOT / "examples" / "two_link_rp.toml", *out, *args)
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    import re
+
+    assert re.search(f"argument ({option})", r.stderr), r.stderr
+    assert "deriving" not in r.stderr and "simulating" not in r.stderr
+
+
+def test_options_the_method_does_not_use_are_refused_and_valid_ones_are_used(tmp_path):
+    spec = ROOT / "examples" / "two_link_rp.toml"
+    r = run("simulate", spec, "--out", tmp_path / "a", "--dt", "0.01")
+    assert r.returncode == 2 and "--dt: " in r.stderr and "chooses its own steps" in r.stderr, r.stderr
+    r = run("simulate", spec, "--out", tmp_path / "a", "--method", "rk4", "--rtol", "1e-6")
+    assert r.returncode == 2 and "--rtol: rk4 takes a fixed step" in r.stderr, r.stderr
+    r = run("simulate", spec, "--out", tmp_path / "b", "--method", "rk4", "--dt", "0.05", "--t-end", "0.2",
+            "--samples", "3")
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader((tmp_path / "b" / "two_link_rp.csv").open()))
+    assert [float(row["t"]) for row in rows] == [0.0, 0.1, 0.2]  # the samples given, not the spec's 501
+
+
+def test_output_paths_are_checked_before_any_derivation(tmp_path):
+    spec = ROOT / "examples" / "two_link_rp.toml"
+    a_file = tmp_path / "a_file"
+    a_file.write_text("")
+    for args, words in ((("--c", a_file), "--c " + str(a_file) + ": is a file, not a directory"),
+                        (("--fmu", tmp_path / "nowhere" / "x.fmu"), "does not exist; create it"),
+                        (("--fmu", a_file / "x.fmu"), "is a file, not a directory"),
+                        (("--c", a_file / "sub"), "is a file, not a directory")):
+        r = run("export", spec, *args)
+        assert r.returncode == 2 and words in r.stderr and "Traceback" not in r.stderr, r.stderr
+        assert "no such file; fix: give the path of a spec file" not in r.stderr
+        assert "deriving" not in r.stderr and "[appell] " not in r.stderr.replace("[appell] done", ""), r.stderr
+    for command, args in (("animate", ("--out", tmp_path / "nowhere" / "a.gif")),
+                          ("linearize", ("--out", tmp_path / "nowhere" / "ss.npz")),
+                          ("sweep", ("--param", "arm.mass=1,2", "--out", tmp_path / "nowhere" / "s.zarr"))):
+        r = run(command, spec, *args)
+        assert r.returncode == 2 and "does not exist; create it" in r.stderr, r.stderr
+    r = run("build", tmp_path / "nope.toml")
+    assert r.returncode == 2 and "nope.toml: no such file; fix: give the path of a spec file" in r.stderr
+
+
+def test_export_refuses_a_computed_torque_spec_naming_the_door_it_came_through(tmp_path):
+    text = (ROOT / "examples" / "two_link_rp.toml").read_text()
+    spec = tmp_path / "ct.toml"
+    spec.write_text(text + '\n[[controller]]\ncoordinate = "shoulder.q"\nlaw = "computed-torque"\nreference = 0.5'
+                           '\nkp = 100.0\nkd = 20.0\n')
+    for door in ("--c", "--fmu"):
+        target = tmp_path / ("c" if door == "--c" else "x.fmu")
+        r = run("export", spec, door, target)
+        assert r.returncode == 2 and f"export {door}: computed-torque" in r.stderr, r.stderr
+        assert "deriving" not in r.stderr
+
+
+def test_a_urdf_is_a_spec_on_the_command_line(tmp_path):
+    urdf = ROOT / "tests" / "urdf" / "tilted_mount.urdf"
+    r = run("info", urdf, "--base", "mount", "--tip", "lower")
+    assert r.returncode == 0, r.stderr
+    assert "upper.q, lower.q" in r.stdout and "ram" not in r.stdout.split("free")[1].split("\n")[0]
+    bad = run("info", ROOT / "examples" / "two_link_rp.toml", "--base", "x")
+    assert bad.returncode == 2 and "--base: only for a URDF" in bad.stderr
+    misnamed = tmp_path / "robot.toml"
+    misnamed.write_text(urdf.read_text())
+    bad = run("build", misnamed)
+    assert bad.returncode == 2 and "name it .urdf" in bad.stderr and "Spec.from_urdf" in bad.stderr, bad.stderr
+
+
+def test_a_repeated_sweep_parameter_is_refused_and_an_unknown_one_is_name_not_found(tmp_path):
+    spec = ROOT / "examples" / "two_link_rp.toml"
+    r = run("sweep", spec, "--param", "arm.mass=1", "--param", "arm.mass=2,3", "--out", tmp_path / "s.zarr")
+    assert r.returncode == 2 and "arm.mass is given twice" in r.stderr, r.stderr
+    import appell
+    from appell.errors import NameNotFound
+
+    model = appell.build(spec)
+    with pytest.raises(NameNotFound, match="arm.nope"):
+        appell.sweep(model, {"arm.nope": [1.0, 2.0]}, (0.0, 0.01), progress=False)
+
+
+def test_animate_refuses_a_result_of_another_model_and_draws_one_with_its_own_parameters(tmp_path):
+    import appell
+
+    spec = ROOT / "examples" / "two_link_rp.toml"
+    sim = run("simulate", spec, "--t-end", "0.1", "--samples", "5", "--out", tmp_path / "out")
+    assert sim.returncode == 0, sim.stderr
+    csv_path = tmp_path / "out" / "two_link_rp.csv"
+    meta = tmp_path / "out" / "two_link_rp.csv.json"
+    assert meta.exists()
+    # the same model with a longer arm: its result is drawn with the length it ran with, not the spec's
+    longer = tmp_path / "longer" / "two_link_rp.toml"
+    longer.parent.mkdir()
+    longer.write_text(spec.read_text().replace("offset = { xyz = [0.0, 0.0, 0.1]", "offset = { xyz = [0.0, 0.0, 0.7]"))
+    assert run("simulate", longer, "--t-end", "0.1", "--samples", "5", "--out", tmp_path / "long").returncode == 0
+    model = appell.build(spec)
+    r = appell.Result.from_csv(model, tmp_path / "long" / "two_link_rp.csv")
+    assert len(r) == 5 and r.p[model.param_names.index("arm.offset_z")] == 0.7
+    assert model.params()[model.param_names.index("arm.offset_z")] == 0.1
+    # a result of another topology (a flexible arm, say) under the same names is refused
+    import json
+
+    ident = json.loads(meta.read_text())
+    ident["topology"] = "0123456789abcdef"
+    meta.write_text(json.dumps(ident))
+    bad = run("animate", spec, "--csv", csv_path, "--out", tmp_path / "x.gif", "--frames", "2")
+    assert bad.returncode == 2 and "not of 'two_link_rp'" in bad.stderr and "Traceback" not in bad.stderr, bad.stderr
+    meta.unlink()
+    bad = run("animate", spec, "--csv", csv_path, "--out", tmp_path / "x.gif", "--frames", "2")
+    assert bad.returncode == 2 and "two_link_rp.csv.json is missing" in bad.stderr, bad.stderr

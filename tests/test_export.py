@@ -56,7 +56,7 @@ def test_the_exported_program_runs_the_spec_as_simulate_does(tmp_path, example):
     drive = model.drive()
     s0 = np.concatenate([model.x0, np.zeros(drive.nz)])
     for build in builders:
-        program = build(tmp_path / "c", module)
+        program = build(tmp_path / "c", model.name)  # the program carries the model's name, not the hash
         rhs = np.array(subprocess.run([str(program), "rhs"], check=True, capture_output=True, text=True)
                        .stdout.split(), dtype=float)
         want = drive(0.0, s0)

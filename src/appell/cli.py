@@ -15,12 +15,54 @@ def _say(msg: str) -> None:
     print(f"[appell] {msg}", file=sys.stderr, flush=True)
 
 
-def _load(args):
-    from .models import build
+def _spec(args):
+    """The spec named on the command line: a TOML spec file, or a URDF (with ``--base``, ``--tip``,
+    ``--overlay``, as :meth:`appell.Spec.from_urdf`)."""
+    from .errors import SpecError
     from .spec import Spec
 
-    spec = Spec.from_toml(args.spec)
+    path = Path(args.spec)
+    if not path.exists():
+        raise AppellError(f"{args.spec}: no such file; fix: give the path of a spec file (.toml) or of a URDF "
+                          "(.urdf)")
+    if path.suffix.lower() == ".urdf":
+        return Spec.from_urdf(path, overlay=args.overlay, base=args.base, tip=args.tip)
+    for option in ("base", "tip", "overlay"):
+        if getattr(args, option) is not None:
+            raise AppellError(f"--{option}: only for a URDF (a .urdf file); {args.spec} is a spec file, which "
+                              "says its links itself")
+    try:
+        return Spec.from_toml(path)
+    except SpecError as exc:
+        head = path.read_bytes()[:200].lstrip() if path.is_file() else b""
+        if "not a valid TOML file" in str(exc) and head.startswith(b"<"):
+            raise AppellError(f"{exc}\n  {args.spec} looks like XML: if it is a URDF, name it .urdf (the CLI "
+                              "then reads it with --base/--tip/--overlay, as appell.Spec.from_urdf does)") from None
+        raise
+
+
+def _load(args, spec=None):
+    from .models import build
+
+    spec = _spec(args) if spec is None else spec
     return spec, build(spec, formulation=args.formulation, progress=_say, jobs=args.jobs)
+
+
+def _run_options(args, sim, method):
+    """The integrator's settings: what the command line gives, else the spec's ``[simulate]``; an option
+    the method does not use is refused, not dropped."""
+    rk4 = str(method).lower() == "rk4"
+    if rk4:
+        for option in ("rtol", "atol"):
+            if getattr(args, option) is not None:
+                raise AppellError(f"--{option}: rk4 takes a fixed step and no tolerance; give --dt, or an "
+                                  "adaptive --method (dopri5, radau5, RK45, ...)")
+        return {"dt": args.dt if args.dt is not None else (sim.dt or 1e-3)}
+    if args.dt is not None:
+        raise AppellError(f"--dt: {method} chooses its own steps; give --rtol/--atol, or --method rk4 for a "
+                          "fixed step")
+    return {"rtol": args.rtol if args.rtol is not None else sim.rtol,
+            "atol": args.atol if args.atol is not None else sim.atol}
 
 
 def cmd_build(args) -> int:
@@ -59,22 +101,22 @@ def cmd_info(args) -> int:
 def cmd_simulate(args) -> int:
     from .simulate import simulate
 
-    spec, model = _load(args)
-    sim = spec.simulate
-    method = args.method or sim.method
-    t_end = args.t_end if args.t_end is not None else sim.t_end
     stem = Path(args.spec).stem  # several spec files may share one model name
     out = _output_directory(args.out)
-    targets = [out / f"{stem}.csv", out / f"{stem}.png"]
+    targets = [out / f"{stem}.csv", out / f"{stem}.png", out / f"{stem}.csv.json"]
     existing = [str(p) for p in targets if p.exists()]
     if existing and not args.force:
         raise AppellError(f"--out {args.out}: {', '.join(existing)} exist already; give another --out, or "
                           "--force to overwrite them")
+    spec = _spec(args)
+    sim = spec.simulate
+    method = args.method or sim.method
+    options = _run_options(args, sim, method)
+    t_end = args.t_end if args.t_end is not None else sim.t_end
+    _, model = _load(args, spec)
     _say(f"simulating {t_end:g} s with {method} ...")
-    result = simulate(
-        model, (0.0, t_end), method=method, rtol=args.rtol or sim.rtol, atol=args.atol or sim.atol,
-        dt=args.dt or sim.dt, samples=args.samples or sim.samples, progress=_say,
-    )
+    result = simulate(model, (0.0, t_end), method=method, samples=args.samples if args.samples is not None
+                      else sim.samples, progress=_say, **options)
     csv_path = result.to_csv(targets[0])
     png_path = targets[1]
     result.plot(png_path)
@@ -104,6 +146,47 @@ def _output_directory(text: str) -> Path:
     if not os.access(out, os.W_OK | os.X_OK):
         raise AppellError(f"--out {text}: is not writable; give a directory you can write")
     return out
+
+
+def _writable_parent(option: str, path: Path) -> None:
+    """The nearest existing folder above ``path`` is a folder we may write in."""
+    import os
+
+    parent = path.absolute().parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise AppellError(f"{option} {path}: {parent} is a file, not a directory; give a path in a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise AppellError(f"{option} {path}: {parent} is not writable; give a path in a directory you can write")
+
+
+def _output_file(option: str, text: str, force: bool, suffixes, what: str) -> Path:
+    """An output path checked before any work: its ending, that it does not exist (without --force), that it
+    can be written."""
+    path = Path(text)
+    if path.suffix.lower() not in suffixes:
+        raise AppellError(f"{option} {text}: write {what} to a path ending in {' or '.join(suffixes)}")
+    if path.exists() and not force:
+        raise AppellError(f"{option} {text}: exists already; give another path, or --force to overwrite it")
+    if path.is_dir() and suffixes != (".zarr",):
+        raise AppellError(f"{option} {text}: is a directory; give a file name")
+    if not path.absolute().parent.exists():
+        raise AppellError(f"{option} {text}: the directory {path.absolute().parent} does not exist; create it, or "
+                          "give a path in an existing directory")
+    _writable_parent(option, path)
+    return path
+
+
+def _output_directory_unmade(option: str, text: str, force: bool) -> Path:
+    """A directory to write into, checked before any work (not made yet)."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise AppellError(f"{option} {text}: is a file, not a directory; give a directory for the files")
+    if path.is_dir() and any(path.iterdir()) and not force:
+        raise AppellError(f"{option} {text}: is not empty; give a new directory, or --force to write into it")
+    _writable_parent(option, path)
+    return path
 
 
 def _operating_point(args, model):
@@ -140,12 +223,10 @@ def cmd_linearize(args) -> int:
     """The state space (A, B, C, D) at the spec's initial state (or with --set), printed or written."""
     import numpy as np
 
+    if args.out:
+        _output_file("--out", args.out, args.force, (".npz", ".json"), "a linearisation")
     _, model = _load(args)
     x = _operating_point(args, model)
-    if args.out and Path(args.out).suffix not in (".npz", ".json"):
-        raise AppellError(f"--out {args.out}: write a linearisation to a .npz or a .json file")
-    if args.out and Path(args.out).exists() and not args.force:
-        raise AppellError(f"--out {args.out}: exists already; give another file, or --force to overwrite it")
     model.build_jacobian(progress=_say)
     ss = model.linearize(args.t, x, outputs=args.output or [])
     print(f"{model.name}: linearised at t = {args.t:g} s ({len(ss.x_names)} states, {len(ss.u_names)} inputs, "
@@ -195,31 +276,30 @@ def cmd_sweep(args) -> int:
 
     from .sweep import grid, sweep
 
-    spec, model = _load(args)
     axes = {}
     for item in args.param or []:
         name, eq, values = item.partition("=")
         if not eq:
             raise AppellError(f"--param {item}: give NAME=start:stop:count or NAME=v1,v2,...")
+        if name in axes:
+            raise AppellError(f"--param {item}: {name} is given twice; give each parameter once, with all its "
+                              "values (NAME=v1,v2,v3)")
         axes[name] = parse_values(values)
     if not axes:
         raise AppellError("give at least one --param NAME=start:stop:count (or NAME=v1,v2,...)")
-    out = Path(args.out)
-    if out.suffix != ".zarr":
-        raise AppellError(f"--out {args.out}: a sweep is written to a Zarr store; give a path ending in .zarr")
-    if out.exists() and not args.force:
-        raise AppellError(f"--out {args.out}: exists already; give another path, or --force to overwrite it")
+    out = _output_file("--out", args.out, args.force, (".zarr",), "a sweep (a Zarr store)")
+    spec = _spec(args)
     sim = spec.simulate
     t_end = args.t_end if args.t_end is not None else sim.t_end
     table = grid(axes)
     method = args.method or "dopri5"
-    options = dict(rtol=args.rtol or sim.rtol, atol=args.atol or sim.atol)
-    if method.lower() == "rk4":
-        options = dict(dt=args.dt or sim.dt or 1e-3)
+    options = _run_options(args, sim, method)
+    _, model = _load(args, spec)
     n = len(next(iter(table.values())))
     _say(f"sweeping {n} runs of {t_end:g} s with {method} ...")
-    ds = sweep(model, table, (0.0, t_end), outputs=args.output, method=method, n_jobs=args.jobs,
-               samples=args.samples or sim.samples, out=str(out), progress=True, **options)
+    ds = sweep(model, table, (0.0, t_end), outputs=args.output, method=method, n_jobs=args.threads,
+               samples=args.samples if args.samples is not None else sim.samples, out=str(out), progress=True,
+               **options)
     status = ds["status"].values
     failed = int(np.sum(status != "ok"))
     print(f"{model.name}: {n} runs, {n - failed} ok, {failed} failed; wrote {out}")
@@ -238,14 +318,25 @@ def cmd_export(args) -> int:
     from .export import export_c
     from .fmu import export_fmu
 
+    from .export import refuse_unexportable
+
     if not args.c and not args.fmu:
         raise AppellError("give --c DIR (C sources) and/or --fmu OUT.fmu (an FMI 2.0 FMU)")
-    if args.fmu and not args.fmu.endswith(".fmu"):
-        raise AppellError(f"--fmu {args.fmu}: give a file name ending in .fmu")
-    _, model = _load(args)
     if args.c:
+        _output_directory_unmade("--c", args.c, args.force)
+    if args.fmu:
+        _output_file("--fmu", args.fmu, args.force, (".fmu",), "an FMU")
+    spec = _spec(args)
+    for door in (["--c"] if args.c else []) + (["--fmu"] if args.fmu else []):
+        refuse_unexportable(spec, f"export {door}")
+    _, model = _load(args, spec)
+    if args.c:
+        from .export import program_name
+
         written = export_c(model, args.c, force=args.force, progress=_say)
-        print(f"{model.name}: wrote {len(written)} files to {args.c}; build with `make -C {args.c}` or cmake")
+        program = Path(args.c) / program_name(model)
+        print(f"{model.name}: wrote {len(written)} files to {args.c}; build with `make -C {args.c}` (or cmake), "
+              f"then run `{program}` (CSV of t and the state on stdout; `{program} rhs`: the rhs at the start)")
     if args.fmu:
         export_fmu(model, args.fmu, force=args.force, progress=_say)
         print(f"{model.name}: wrote {args.fmu} (FMI 2.0, model exchange and co-simulation)")
@@ -254,31 +345,16 @@ def cmd_export(args) -> int:
 
 def cmd_animate(args) -> int:
     """The arm over time (its beams deformed) as a GIF, MP4 or interactive HTML."""
-    import csv
-
-    import numpy as np
-
     from .results import Result
     from .simulate import simulate
 
-    out = Path(args.out)
-    if out.suffix.lower() not in (".gif", ".mp4", ".html"):
-        raise AppellError(f"--out {args.out}: write an animation as .gif, .mp4 or .html")
-    if out.exists() and not args.force:
-        raise AppellError(f"--out {args.out}: exists already; give another file, or --force to overwrite it")
+    out = _output_file("--out", args.out, args.force, (".gif", ".mp4", ".html"), "an animation")
+    if args.csv and not Path(args.csv).is_file():
+        raise AppellError(f"--csv {args.csv}: cannot be read (no such file); give a CSV that `appell simulate` "
+                          "wrote")
     spec, model = _load(args)
     if args.csv:
-        try:
-            with open(args.csv, newline="", encoding="utf-8") as fh:
-                rows = list(csv.DictReader(fh))
-            t = np.array([float(r["t"]) for r in rows])
-            x = np.array([[float(r[n]) for n in model.x_names] for r in rows])
-        except OSError as exc:
-            raise AppellError(f"--csv {args.csv}: cannot be read ({exc.strerror})") from None
-        except (KeyError, ValueError) as exc:
-            raise AppellError(f"--csv {args.csv}: not a result of this model ({exc}); give a CSV that "
-                              "`appell simulate` wrote for this spec") from None
-        result = Result(model, t, x, model.params())
+        result = Result.from_csv(model, args.csv, what=f"--csv {args.csv}")
     else:
         sim = spec.simulate
         t_end = args.t_end if args.t_end is not None else sim.t_end
@@ -298,14 +374,27 @@ def cmd_bench(args) -> int:
     return subprocess.call(cmd, cwd=root)
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number of jobs, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected at least 1 job, got {value}")
-    return value
+def _checked(convert, test, expect: str):
+    """An argparse type: ``convert`` the text, keep it if ``test`` holds, else refuse it (argparse then names
+    the option and exits with status 2 before anything runs)."""
+    import math
+
+    def read(text: str):
+        try:
+            value = convert(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {expect}, got {text!r}") from None
+        if isinstance(value, float) and not math.isfinite(value) or not test(value):
+            raise argparse.ArgumentTypeError(f"expected {expect}, got {text!r}")
+        return value
+
+    return read
+
+
+_positive_int = _checked(int, lambda v: v >= 1, "a whole number >= 1")
+_positive = _checked(float, lambda v: v > 0, "a finite number > 0")
+_finite = _checked(float, lambda v: True, "a finite number")
+_samples = _checked(int, lambda v: v >= 2, "a whole number of samples >= 2 (the start and the end)")
 
 
 def parser() -> argparse.ArgumentParser:
@@ -314,22 +403,26 @@ def parser() -> argparse.ArgumentParser:
 
     def with_spec(name, help_):
         p = sub.add_parser(name, help=help_)
-        p.add_argument("spec", help="spec file (TOML)")
+        p.add_argument("spec", help="spec file (TOML), or a URDF (.urdf, read as appell.Spec.from_urdf)")
         p.add_argument("--formulation", default="gibbs-appell",
                        help="derivation: gibbs-appell (default), newton-euler or gibbs-appell-4x4")
         p.add_argument("--jobs", type=_positive_int, default=None,
                        help="compiler processes at once when the model is built (default: the cores available)")
+        p.add_argument("--base", help="with a URDF: the link the chain starts on (default: the root)")
+        p.add_argument("--tip", help="with a URDF: the last link of the chain (default: the end of the only chain)")
+        p.add_argument("--overlay", help="with a URDF: a TOML file of [[link]] keys by link name (flexible beams, "
+                                         "transmissions, profiles)")
         return p
 
     with_spec("build", "derive, emit and compile (cached)").set_defaults(fn=cmd_build)
     with_spec("info", "coordinates, parameters, op counts, cache path").set_defaults(fn=cmd_info)
     def run_options(p, method_help, samples_help):
-        p.add_argument("--t-end", type=float, help="end time in s (default: the spec's [simulate] t_end)")
+        p.add_argument("--t-end", type=_positive, help="end time in s (default: the spec's [simulate] t_end)")
         p.add_argument("--method", help=method_help)
-        p.add_argument("--rtol", type=float)
-        p.add_argument("--atol", type=float)
-        p.add_argument("--dt", type=float, help="RK4 step in s")
-        p.add_argument("--samples", type=int, help=samples_help)
+        p.add_argument("--rtol", type=_positive, help="relative tolerance of an adaptive method")
+        p.add_argument("--atol", type=_positive, help="absolute tolerance of an adaptive method")
+        p.add_argument("--dt", type=_positive, help="RK4 step in s")
+        p.add_argument("--samples", type=_samples, help=samples_help)
 
     p = with_spec("simulate", "simulate and write CSV and a PNG of coordinates and tip paths")
     run_options(p, "rk4, dopri5, radau5 (in C) or a solve_ivp method (default: the spec's)", "output samples")
@@ -337,12 +430,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="overwrite results already in --out")
     p.set_defaults(fn=cmd_simulate)
     p = with_spec("modes", "natural frequencies and mode shapes linearised at the initial configuration")
-    p.add_argument("--t", type=float, default=0.0, help="time (s) for prescribed coordinates (default 0)")
+    p.add_argument("--t", type=_finite, default=0.0, help="time (s) for prescribed coordinates (default 0)")
     p.add_argument("--set", action="append", metavar="COORD=VALUE", help="change a free coordinate first")
-    p.add_argument("--count", type=int, default=12, help="modes to list (default 12)")
+    p.add_argument("--count", type=_positive_int, default=12, help="modes to list (default 12)")
     p.set_defaults(fn=cmd_modes)
     p = with_spec("linearize", "state space A, B (and C, D for --output) at the initial state, analytic")
-    p.add_argument("--t", type=float, default=0.0, help="time (s) for prescribed coordinates and inputs (default 0)")
+    p.add_argument("--t", type=_finite, default=0.0,
+                   help="time (s) for prescribed coordinates and inputs (default 0)")
     p.add_argument("--set", action="append", metavar="NAME=VALUE", help="change a free coordinate or rate first")
     p.add_argument("--output", action="append", metavar="NAME",
                    help="an output: a state, a point (arm.tip, arm.tip.z) or a deflection (arm.tip_v)")
@@ -356,6 +450,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--output", action="append", metavar="NAME",
                    help="a state, prescribed coordinate, point or deflection (default: free coordinates, deflections)")
     run_options(p, "dopri5 (default), rk4, radau5 or a solve_ivp method", "output samples per run")
+    p.add_argument("--threads", type=_positive_int, default=None,
+                   help="runs at once, in threads (default: the cores available)")
     p.add_argument("--out", default="sweep.zarr", help="Zarr store (default ./sweep.zarr)")
     p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
     p.set_defaults(fn=cmd_sweep)
@@ -367,9 +463,9 @@ def parser() -> argparse.ArgumentParser:
     p = with_spec("animate", "the arm over time, its beams deformed, as a GIF, MP4 or interactive HTML")
     p.add_argument("--out", required=True, help="arm.gif, arm.mp4 (needs ffmpeg) or arm.html (needs plotly)")
     p.add_argument("--csv", help="a result CSV written by `appell simulate` (default: simulate the spec)")
-    p.add_argument("--t-end", type=float, help="end time in s when simulating (default: the spec's)")
-    p.add_argument("--exaggerate", type=float, default=1.0, help="scale of the beams' deflections (default 1)")
-    p.add_argument("--frames", type=int, default=100, help="frames (default 100)")
+    p.add_argument("--t-end", type=_positive, help="end time in s when simulating (default: the spec's)")
+    p.add_argument("--exaggerate", type=_finite, default=1.0, help="scale of the beams' deflections (default 1)")
+    p.add_argument("--frames", type=_positive_int, default=100, help="frames (default 100)")
     p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
     p.set_defaults(fn=cmd_animate)
     p = sub.add_parser("bench", help="run the benchmark suite (from a source checkout)")
@@ -390,7 +486,7 @@ def main(argv=None) -> int:
             print("(the full compiler log is in the exception's .log; see the build directory above)", file=sys.stderr)
         return 2
     except FileNotFoundError as exc:
-        print(f"appell: error: {exc.filename}: no such file; fix: give the path of a spec file", file=sys.stderr)
+        print(f"appell: error: {exc.filename}: {exc.strerror}", file=sys.stderr)
         return 2
     except FloatingPointError as exc:  # a run that cannot go on: the message says why
         print(f"appell: error: {exc}", file=sys.stderr)

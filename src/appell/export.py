@@ -82,21 +82,21 @@ int main(int argc, char **argv)
 }
 """
 
-_MAKEFILE = """# Makefile -- the standalone ${module}, written by `appell export --c`
+_MAKEFILE = """# Makefile -- the standalone ${program} (model ${module}), written by `appell export --c`
 CC ?= cc
 CFLAGS ?= -O2
 SOURCES = ${sources}
 
-${module}: $$(SOURCES)
+${program}: $$(SOURCES)
 \t$$(CC) $$(CFLAGS) -I. -o $$@ $$(SOURCES) -lm
 
 clean:
-\trm -f ${module}
+\trm -f ${program}
 """
 
 _CMAKE = """# CMakeLists.txt -- the standalone ${module}, written by `appell export --c`
 cmake_minimum_required(VERSION 3.10)
-project(${module} C)
+project(${program} C)
 set(CMAKE_C_STANDARD 99)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
@@ -107,8 +107,8 @@ find_library(MATH m)
 if(MATH)
   target_link_libraries(${module}_model PUBLIC $${MATH})
 endif()
-add_executable(${module} main.c)
-target_link_libraries(${module} PRIVATE ${module}_model)
+add_executable(${program} main.c)
+target_link_libraries(${program} PRIVATE ${module}_model)
 """
 
 
@@ -158,9 +158,26 @@ def _setup(model, module, drive):
     return header, source
 
 
-def export_c(model, directory, force=False, progress=None) -> list[Path]:
+_NO_CONTROLLER = ("computed-torque controllers are not in the standalone driver (PD and PID are); use pd or pid, "
+                  "or drive the exported model from your own C")
+
+
+def program_name(model) -> str:
+    """The standalone program's name: the model's (the library keeps the hashed module name, so that two
+    builds of different topologies never mix)."""
+    return model.name if model.name not in ("appell_runtime", "appell_driver", "main") else model.name + "_run"
+
+
+def refuse_unexportable(spec, door="export --c"):
+    """Refuse, before any work, a spec whose motion has no C form here (computed-torque controllers); ``door``
+    (``"export --c"``, ``"export --fmu"``) starts the message."""
+    if any(c.law not in ("pd", "pid") for c in spec.controllers):
+        raise AppellError(f"{door}: {_NO_CONTROLLER}")
+
+
+def export_c(model, directory, force=False, progress=None, door="export --c") -> list[Path]:
     """Write ``model`` (an :class:`appell.Model`) and a program running its spec's motion as plain C into
-    ``directory`` (see the module docstring); the paths written."""
+    ``directory`` (see the module docstring); the paths written. ``door`` names the caller in errors."""
     import string
 
     from .drive import pack
@@ -168,12 +185,13 @@ def export_c(model, directory, force=False, progress=None) -> list[Path]:
 
     drive = pack(model)
     if 6 in drive["kinds"]:
-        raise AppellError("export --c: a profile is a Python function, which has no C form; give it as a "
+        raise AppellError(f"{door}: a profile is a Python function, which has no C form; give it as a "
                           "constant, cycloidal, quintic, sine or table profile")
     if any(law != 0 for law in drive["law"]):
-        raise AppellError("export --c: computed-torque controllers are not in the standalone driver (PD and PID "
-                          "are); use pd or pid, or drive the exported model from your own C")
+        raise AppellError(f"{door}: {_NO_CONTROLLER}")
     directory = Path(directory)
+    if directory.exists() and not directory.is_dir():
+        raise AppellError(f"--c {directory}: is a file, not a directory; give a directory for the files")
     if directory.exists() and any(directory.iterdir()) and not force:
         raise AppellError(f"--c {directory}: is not empty; give a new directory, or --force to write into it")
     directory.mkdir(parents=True, exist_ok=True)
@@ -184,7 +202,7 @@ def export_c(model, directory, force=False, progress=None) -> list[Path]:
     files[f"{module}_setup.h"] = header
     files[f"{module}_setup.c"] = source
     files["appell_model.h"] = f'/* the model appell_driver.c drives */\n#include "{module}.h"\n'
-    subs = dict(module=module, PREFIX=module.upper())
+    subs = dict(module=module, PREFIX=module.upper(), program=program_name(model))
     files["main.c"] = string.Template(_MAIN).substitute(subs)
     for name in ("appell_runtime.c", "appell_runtime.h", "appell_driver.c", "appell_driver.h"):
         files[name] = (RUNTIME / name).read_text(encoding="utf-8")
@@ -199,4 +217,4 @@ def export_c(model, directory, force=False, progress=None) -> list[Path]:
     return written
 
 
-__all__ = ["export_c"]
+__all__ = ["export_c", "refuse_unexportable", "program_name"]

@@ -406,7 +406,7 @@ def export_fmu(model, path, force=False, progress=None) -> Path:
     outputs = [f"{p}.{a}" for p in model.point_names for a in "xyz"] + list(model.deflection_names)
     with tempfile.TemporaryDirectory(prefix="appell-fmu-") as tmp:
         src = Path(tmp) / "sources"
-        export_c(model, src, progress=progress)
+        export_c(model, src, progress=progress, door="export --fmu")
         (src / "main.c").unlink()
         for name in ("Makefile", "CMakeLists.txt"):
             (src / name).unlink()

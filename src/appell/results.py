@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import csv
+import json
 from pathlib import Path
 
 import numpy as np
 
+
+def _sidecar(path: Path) -> Path:
+    """Where :meth:`Result.to_csv` says which model wrote ``path``."""
+    return path.with_name(path.name + ".json")
 
 
 class Result:
@@ -148,8 +153,11 @@ class Result:
         """Write time, states, prescribed coordinates, energies, efforts (``<coordinate>.effort``:
         applied input on a free coordinate, drive force or torque on a prescribed one), actuator
         inputs (``<coordinate>.input``), joint forces (``<joint>.transmission``, ``.friction``) and,
-        optionally, points (``<point>_x`` ...)."""
+        optionally, points (``<point>_x`` ...). Beside it, ``<path>.json`` names the model that made
+        the result (its name, topology hash, formulation) and holds the parameters it ran with, so
+        :meth:`from_csv` can refuse a result of another model and draw it with its own geometry."""
         path = Path(path)
+        _sidecar(path).write_text(json.dumps(self._identity(), indent=1), encoding="utf-8")
         T, V = self.energy()
         cols = {"t": self.t}
         cols.update((n, self[n]) for n in self.names)
@@ -172,6 +180,50 @@ class Result:
             w.writerow(cols)
             w.writerows(np.column_stack(list(cols.values())).tolist())
         return path
+
+    def _identity(self) -> dict:
+        m = self.model
+        return {"model": m.name, "topology": m.layout.topology_hash(), "formulation": m.formulation,
+                "x_names": list(m.x_names), "params": dict(zip(m.param_names, map(float, self.p)))}
+
+    @classmethod
+    def from_csv(cls, model, path, what=None):
+        """The result :meth:`to_csv` wrote to ``path``, read back for ``model``: refused (an
+        :class:`~appell.AppellError`) unless its ``<path>.json`` names the same model (name and
+        topology); the parameters are those it ran with. ``what`` starts the error messages."""
+        from .errors import AppellError
+
+        path = Path(path)
+        what = what or str(path)
+        side = _sidecar(path)
+        try:
+            ident = json.loads(side.read_text(encoding="utf-8"))
+        except OSError:
+            raise AppellError(f"{what}: {side.name} is missing beside it, which names the model that wrote the "
+                              "result; give a CSV written by `appell simulate` (or Result.to_csv) with its .json")\
+                from None
+        except ValueError as exc:
+            raise AppellError(f"{what}: {side.name} is not readable JSON ({exc})") from None
+        mine = cls(model, [0.0], model.x0[None, :], model.params())._identity()
+        for key in ("model", "topology", "x_names"):
+            if ident.get(key) != mine[key]:
+                raise AppellError(f"{what}: a result of model {ident.get('model')!r} (topology "
+                                  f"{str(ident.get('topology'))[:10]}), not of {model.name!r} (topology "
+                                  f"{mine['topology'][:10]}); give a CSV that `appell simulate` wrote for this spec")
+        params = ident.get("params", {})
+        if set(params) != set(model.param_names):
+            raise AppellError(f"{what}: {side.name} does not list the parameters of {model.name}")
+        try:
+            with path.open(newline="", encoding="utf-8") as fh:
+                rows = list(csv.DictReader(fh))
+            t = np.array([float(r["t"]) for r in rows])
+            x = np.array([[float(r[n]) for n in model.x_names] for r in rows]).reshape(len(rows), -1)
+        except OSError as exc:
+            raise AppellError(f"{what}: cannot be read ({exc.strerror})") from None
+        except (KeyError, ValueError, TypeError) as exc:
+            raise AppellError(f"{what}: a column is missing or not a number ({exc}); give the CSV as "
+                              "`appell simulate` wrote it") from None
+        return cls(model, t, x, model.params({n: params[n] for n in model.param_names}))
 
     def plot(self, path=None):
         """Joint coordinates and local tip deflections over time, and the tip paths in 3D;

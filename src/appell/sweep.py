@@ -26,7 +26,7 @@ from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
 import numpy as np
 
-from .errors import AppellError
+from .errors import AppellError, NameNotFound
 
 #: runs per chunk (the unit of work of a Dask task and of a Zarr write)
 CHUNK = 64
@@ -68,8 +68,8 @@ def parameter_table(model, params) -> tuple[list, np.ndarray]:
                           "or appell.grid(...)")
     unknown = sorted(set(params) - set(model.param_names))
     if unknown:
-        raise AppellError(f"params: unknown parameter(s) {unknown}; the model's parameters are model.param_names "
-                          f"(e.g. {', '.join(n for n in model.param_names[:4])})")
+        raise NameNotFound(f"params: unknown parameter(s) {unknown}; the model's parameters are model.param_names "
+                           f"(e.g. {', '.join(n for n in model.param_names[:4])})")
     columns = {}
     for name, v in params.items():
         try:
@@ -196,11 +196,16 @@ def sweep(model, params, t_span, *, outputs=None, method="dopri5", n_jobs=None, 
         raise AppellError(f"out: {out}: a sweep streams to a Zarr store; give a path ending in .zarr")
     nrun = len(values)
     chunk = int(chunk or CHUNK)
-    # the first row runs here: a mistake in the arguments is one clear error before anything else runs
-    first = run_rows(model, names, values[:1], t_span, t_eval, method, options, layout)[0]
-    options = dict(options)
-    sink = _Sink(xr, model, names, values, t_eval, layout, out, chunk, method)
+    # the bar starts before the first row, which runs here: a mistake in the arguments is one clear error
+    # before anything else runs, and the bar's rate counts that row's time
     bar = _bar(progress, nrun)
+    try:
+        first = run_rows(model, names, values[:1], t_span, t_eval, method, options, layout)[0]
+        options = dict(options)
+        sink = _Sink(xr, model, names, values, t_eval, layout, out, chunk, method)
+    except BaseException:
+        bar.close()
+        raise
     sink.take(0, [first], bar)
     starts = list(range(1, nrun, chunk)) if client is not None else []
     try:
