@@ -107,3 +107,22 @@ def test_directional_derivatives_are_the_analytic_jacobian(tmp_path):
     fmu.terminate()
     fmu.freeInstance()
     assert np.max(np.abs(dz - want)) <= 1e-10 * np.max(np.abs(want))
+
+
+def test_fmu_parameters_carry_the_specs_bounds_and_a_value_outside_them_is_refused_by_name(arm_fmu):
+    """A start value arm.payload_mass = -2 was accepted and failed later in fmi2DoStep without a name."""
+    from fmpy import read_model_description
+
+    model, path = arm_fmu
+    variables = {v.name: v for v in read_model_description(str(path)).modelVariables}
+    assert float(variables["arm.payload_mass"].min) == 0.0
+    assert variables["shoulder.offset_x"].min is None  # any number goes
+    logged = []
+
+    def logger(env, name, status, category, message):
+        logged.append(message.decode())
+
+    with pytest.raises(Exception, match="fmi2EnterInitializationMode"):
+        fmpy.simulate_fmu(str(path), fmi_type="CoSimulation", stop_time=0.1, start_values={"arm.payload_mass": -2.0},
+                          logger=logger, debug_logging=True)
+    assert any("parameter arm.payload_mass = -2; it must be >= 0" in m for m in logged), logged

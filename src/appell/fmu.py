@@ -25,10 +25,14 @@ import zipfile
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
+import numpy as np
+
 from .errors import AppellError
 
 _WRAPPER = r"""/* fmu.c -- the FMI 2.0 interface of ${module} (model exchange and co-simulation): written by appell. */
 #include <stdlib.h>
+#include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "fmi2Functions.h"
@@ -40,6 +44,11 @@ enum { NQ = ${PREFIX}_NQ, NPR = ${PREFIX}_NPR, NP = ${PREFIX}_NP, N = 2 * ${PREF
        NOUT = 3 * ${PREFIX}_NPOINTS + ${PREFIX}_NDEFLECTIONS, NU = ${nu} };
 enum { VR_DER = N, VR_PARAM = 2 * N, VR_INPUT = 2 * N + NP, VR_OUT = 2 * N + NP + NU, VR_END = VR_OUT + NOUT };
 static const int input_q[NU + 1] = {${input_q}};
+/* the spec's bounds on the parameters (lower; strict: the bound itself is refused too), checked when the
+   initialisation starts */
+static const double p_lower[NP + 1] = {${p_lower}};
+static const int p_strict[NP + 1] = {${p_strict}};
+static const char *const p_names[NP + 1] = {${p_names}};
 
 typedef struct {
     appell_drive d;
@@ -104,7 +113,24 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_defined, fmi2Rea
     ((Instance *)c)->dirty = 1;
     return fmi2OK;
 }
-fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2EnterInitializationMode(fmi2Component comp)
+{
+    Instance *c = (Instance *)comp;
+    for (int k = 0; k < NP; ++k) {
+        double v = c->p[k];
+        if (!isfinite(v) || v < p_lower[k] || (p_strict[k] && v == p_lower[k])) {
+            char message[256];
+            snprintf(message, sizeof message, "fmi2EnterInitializationMode: parameter %s = %g; it must be %s %g",
+                     p_names[k], v, p_strict[k] ? ">" : ">=", p_lower[k]);
+            if (!isfinite(v))
+                snprintf(message, sizeof message, "fmi2EnterInitializationMode: parameter %s = %g; it must be finite",
+                         p_names[k], v);
+            log_error(c, message);
+            return fmi2Error;
+        }
+    }
+    return fmi2OK;
+}
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
 fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
 fmi2Status fmi2Reset(fmi2Component c)
@@ -326,6 +352,14 @@ def _platform_dir() -> str:
     return f"{system}{64 if platform.architecture()[0] == '64bit' else 32}"
 
 
+def _bounds_in_c(model) -> dict:
+    """The spec's lower bounds of the parameters as C initialisers (``-HUGE_VAL`` where any number goes)."""
+    lower, strict = model._bounds
+    return {"p_lower": ", ".join(repr(float(v)) if np.isfinite(v) else "-HUGE_VAL" for v in lower) or "0",
+            "p_strict": ", ".join(str(int(b)) for b in strict) or "0",
+            "p_names": ", ".join(f'"{n}"' for n in model.param_names) or '""'}
+
+
 def _description(model, module, guid, nz, inputs, outputs):
     sim = model.spec.simulate
     names = list(model.x_names) + [f"pid{k}_integral" for k in range(nz)]
@@ -341,9 +375,11 @@ def _description(model, module, guid, nz, inputs, outputs):
         var(f"der({name})", n + k, 'causality="local" variability="continuous" initial="calculated"',
             f'<Real derivative="{k + 1}"/>')
     p = model.params()
+    lower, _ = model._bounds
     for k, name in enumerate(model.param_names):
+        bound = f' min="{float(lower[k])!r}"' if np.isfinite(lower[k]) else ""
         var(name, 2 * n + k, 'causality="parameter" variability="fixed" initial="exact"',
-            f'<Real start="{float(p[k])!r}"/>')
+            f'<Real start="{float(p[k])!r}"{bound}/>')
     base = 2 * n + len(model.param_names)
     for k, name in enumerate(inputs):
         var(f"{name}.input", base + k, 'causality="input" variability="continuous"', '<Real start="0.0"/>')
@@ -415,7 +451,7 @@ def export_fmu(model, path, force=False, progress=None) -> Path:
         drive_nz = integral_count(pack(model))
         (src / "fmu.c").write_text(string.Template(_WRAPPER).substitute(
             module=module, PREFIX=module.upper(), guid=guid, nu=len(inputs),
-            input_q=", ".join(map(str, input_q)) or "0"), encoding="utf-8")
+            input_q=", ".join(map(str, input_q)) or "0", **_bounds_in_c(model)), encoding="utf-8")
         binaries = Path(tmp) / "binaries" / _platform_dir()
         binaries.mkdir(parents=True)
         library = binaries / f"{module}.so"
