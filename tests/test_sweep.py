@@ -67,7 +67,7 @@ def test_a_failing_row_is_recorded_and_the_others_go_on(boom):
 
 
 def test_bad_tables_are_refused_before_anything_runs(arm):
-    with pytest.raises(appell.AppellError, match=r"unknown parameter\(s\) \['arm.nothing'\]"):
+    with pytest.raises(appell.errors.NameNotFound, match=r"unknown parameter\(s\) \['arm.nothing'\]"):
         appell.sweep(arm, {"arm.nothing": [1.0]}, (0.0, 0.1), progress=False)
     with pytest.raises(appell.AppellError, match="different lengths"):
         appell.sweep(arm, {"arm.payload_mass": [1.0, 2.0], "arm.mass": [1.0]}, (0.0, 0.1), progress=False)
@@ -77,6 +77,17 @@ def test_bad_tables_are_refused_before_anything_runs(arm):
         appell.sweep(arm, {"arm.payload_mass": [1.0, 2.0]}, (0.0, 0.1), method="euler", progress=False)
     with pytest.raises(appell.AppellError, match=".zarr"):
         appell.sweep(arm, {"arm.payload_mass": [1.0]}, (0.0, 0.1), out="x.nc", progress=False)
+
+
+def test_the_progress_bar_starts_before_the_first_run(arm, monkeypatch):
+    """The first run used to finish before the bar started, whose first rate then read 28149.69 run/s."""
+    module = sys.modules["appell.sweep"]  # appell.sweep is the function
+
+    events, real_bar, real_rows = [], module._bar, module.run_rows
+    monkeypatch.setattr(module, "_bar", lambda progress, total: events.append("bar") or real_bar(False, total))
+    monkeypatch.setattr(module, "run_rows", lambda *a, **k: events.append("run") or real_rows(*a, **k))
+    ds = appell.sweep(arm, {"arm.payload_mass": [0.1, 0.2, 0.3]}, (0.0, 0.05), samples=3, n_jobs=1)
+    assert events[0] == "bar" and events.count("run") >= 2 and list(ds["status"].values) == ["ok"] * 3
 
 
 def test_a_dataframe_is_a_table(arm):
