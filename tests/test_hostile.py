@@ -153,8 +153,11 @@ def test_runtime_misuse_is_an_appell_error_naming_the_argument(arm, what, kw, wo
 
 
 CLI = [
-    (["simulate", "{spec}", "--t-end", "inf"], "t_span"),
-    (["simulate", "{spec}", "--t-end", "-1"], "t_span"),
+    (["simulate", "{spec}", "--t-end", "inf"], "argument --t-end"),
+    (["simulate", "{spec}", "--t-end", "-1"], "argument --t-end"),
+    (["simulate", "{spec}", "--rtol", "0"], "argument --rtol"),
+    (["modes", "{spec}", "--count", "-2"], "argument --count"),
+    (["animate", "{spec}", "--out", "{tmp}/a.gif", "--frames", "0"], "argument --frames"),
     (["simulate", "{spec}", "--samples", "-3"], "samples"),
     (["simulate", "{spec}", "--method", "rk4", "--dt", "-0.01"], "dt"),
     (["simulate", "{spec}", "--method", "nope"], "method"),
@@ -181,7 +184,10 @@ def test_command_line_misuse_is_one_line_and_exit_code_2(tmp_path, argv, words):
     args = [a.format(**fill) for a in argv]
     err = io.StringIO()
     with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-        code = main(args + (["--out", str(tmp_path / "out")] if args[0] == "simulate" else []))
+        try:
+            code = main(args + (["--out", str(tmp_path / "out")] if args[0] == "simulate" else []))
+        except SystemExit as exc:  # argparse refuses a value before anything runs
+            code = exc.code
     lines = [ln for ln in err.getvalue().splitlines() if ln.startswith("appell: error:")]
     assert code == 2 and len(lines) == 1 and words in lines[0], err.getvalue()
     assert "Traceback" not in err.getvalue()
@@ -245,3 +251,17 @@ def test_a_mutated_spec_builds_a_model_that_runs_or_is_a_spec_error(mutations):
     except (AppellError, FloatingPointError):
         return  # a valid spec whose motion cannot be integrated says so in appell's words
     assert np.all(np.isfinite(result.x))
+
+
+@pytest.mark.parametrize("method", ["RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA", "dopri5", "radau5", "rk4"])
+def test_a_runaway_stops_every_method_within_seconds_with_the_c_integrators_message(arm, method):
+    """gravity_z = -1e300: DOP853 ran for more than 90 s before max_steps stopped it, RK45 for 62 s, Radau failed
+    inside scipy with a ValueError and DOP853 (at its end) with an IndexError."""
+    import time
+
+    from appell.errors import IntegrationError
+
+    start = time.perf_counter()
+    with pytest.raises(IntegrationError, match=r"step size became too small|infinite or NaN|not finite|gave up"):
+        appell.simulate(arm, (0.0, 1.0), p={"gravity_z": -1e300}, method=method)
+    assert time.perf_counter() - start < 10.0

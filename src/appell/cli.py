@@ -397,8 +397,15 @@ _finite = _checked(float, lambda v: True, "a finite number")
 _samples = _checked(int, lambda v: v >= 2, "a whole number of samples >= 2 (the start and the end)")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, its errors in appell's one line (``appell: error: argument --rtol: ...``, exit status 2)."""
+
+    def error(self, message):
+        self.exit(2, f"appell: error: {message} (see {self.prog} --help)\n")
+
+
 def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="appell", description=__doc__)
+    ap = _Parser(prog="appell", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
 
     def with_spec(name, help_):

@@ -212,9 +212,9 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
         partial = _partial(model, drive, pvec, nz)
         message = str(exc) + _second_order_hint(model, str(exc), partial, (t_span[0], x0))
         if drive is None or drive.partial is None:
-            if message == str(exc):
+            if message == str(exc) and isinstance(exc, IntegrationError):
                 raise
-            raise FloatingPointError(message) from None
+            raise IntegrationError(message, None, getattr(exc, "t", None)) from None
         raise IntegrationError(message, partial, _end_of(drive)) from None
     finally:
         if drive is not None:  # the drive may be the model's cached one: leave it unwatched and unlimited
@@ -295,7 +295,8 @@ def _integrate(model, f, drive, method, rk4_method, rk4_steps, t_span, x0, t_eva
     elif method in SCIPY_METHODS or isinstance(method, type):
         options = {k: v for k, v in options.items() if k != "max_steps"}
         if method in IMPLICIT and "jac" not in options and drive is not None:
-            options["jac"] = drive.jacobian
+            options["jac"] = _Watched(drive.jacobian, method, "Jacobian")
+        f = _Watched(f, method, "state", t_span)
         if events:
             options = dict(options, events=events + list(np.atleast_1d(options.get("events", []))))
         try:
@@ -305,9 +306,15 @@ def _integrate(model, f, drive, method, rk4_method, rk4_steps, t_span, x0, t_eva
                 k = drive.left_which
                 raise MotionLimitError(f"{limits[k].describe(drive.left_value)} at t = {drive.left_t:.6g} s; "
                                        "the run stopped there", None, drive.left_t, limits[k].name) from exc
+            if isinstance(exc, (ValueError, ArithmeticError)) and not isinstance(exc, FloatingPointError) \
+                    and f.last_t is not None:  # inside the solver, once running (a step that underflowed)
+                raise f.diverged(f.last_t, f" ({type(exc).__name__} in scipy: {exc})") from None
             raise
         if not sol.success:
-            raise AppellError(f"integration failed at t={sol.t[-1]:.6g}: {sol.message}")
+            at = f.last_t if f.last_t is not None else t_span[0]
+            if "step size" in str(sol.message):  # the C integrators' message for a step below its floor
+                raise f.too_small(at)
+            raise AppellError(f"integration failed at t={at:.6g}: {sol.message}")
         t, x = sol.t, sol.y.T
         stats = {"nfev": int(sol.nfev), "njev": int(sol.njev), "nlu": int(sol.nlu), "message": sol.message}
         hit = next((k for k, te in enumerate(sol.t_events[: len(events)]) if len(te)), None) \
@@ -324,6 +331,44 @@ def _integrate(model, f, drive, method, rk4_method, rk4_steps, t_span, x0, t_eva
         raise AppellError(f"method {method!r} is not known; use 'rk4', 'dopri5' or 'radau5' (in C) or one of "
                           f"{', '.join(SCIPY_METHODS)} (scipy)")
     return t, x, stats
+
+
+#: scipy's methods stop when the time advanced less than this fraction of the run's span over WINDOW calls
+STEP_FLOOR, WINDOW = 1e-12, 2000
+
+
+class _Watched:
+    """``fn(t, s)`` for scipy's methods, stopped with the C integrators' messages at the first infinite or NaN
+    value and when the steps stay below a floor relative to the run's span (``STEP_FLOOR`` of it, on
+    average over ``WINDOW`` calls): scipy's methods otherwise shrink the step for minutes, or fail inside with
+    an IndexError or a ValueError. ``last_t`` is the latest time it was called at."""
+
+    def __init__(self, fn, method, what, t_span=None):
+        self.fn, self.what, self.last_t = fn, what, None
+        self.name = method if isinstance(method, str) else getattr(method, "__name__", str(method))
+        self.floor = None if t_span is None else STEP_FLOOR * (t_span[1] - t_span[0]) * WINDOW
+        self.calls, self.mark = 0, None
+
+    def diverged(self, t, detail=""):
+        return IntegrationError(f"{self.name}: the {self.what} became infinite or NaN after t={t:.6g}{detail}; "
+                                "the integration has diverged", None, t)
+
+    def too_small(self, t):
+        return IntegrationError(f"{self.name}: the step size became too small at t={t:.6g}; the model is stiff "
+                                "or has diverged: use method='radau5' or 'LSODA'", None, t)
+
+    def __call__(self, t, s):
+        self.last_t = t
+        out = self.fn(t, s)
+        if not (np.all(np.isfinite(out)) and np.all(np.isfinite(s))):
+            raise self.diverged(t)
+        if self.floor is not None:
+            self.calls += 1
+            if self.calls % WINDOW == 1:
+                if self.mark is not None and t - self.mark < self.floor:
+                    raise self.too_small(t)
+                self.mark = t
+        return out
 
 
 def _limit_event(index: int, bound: float, side: float):
