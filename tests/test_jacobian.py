@@ -193,6 +193,23 @@ def test_linearize_two_inertia_frequency(build_model):
     assert ss.B[2, 0] == 0.0 and rel_err(ss.B[3, 0], 1 / I_m) < 1e-12
 
 
+def test_frequencies_leave_out_rigid_body_modes_whatever_the_round_off():
+    """A free drum's rotation is a double zero of A; round-off (BLAS-dependent) splits it into a pair of order
+    sqrt(eps)|A| (5.5e-8 Hz on one machine), which came first. The rule: eigenvalues below 1e-6 of the largest
+    |eigenvalue| are rigid-body modes, not frequencies, for any split up to that size."""
+    from appell.linear import StateSpace
+
+    omega = 2 * math.pi * 22.0
+    for split in (0.0, 1e-16, (2 * math.pi * 5.5e-8) ** 2, (1e-7 * omega) ** 2):
+        A = np.zeros((4, 4))
+        A[0, 2] = A[1, 3] = 1.0
+        A[2, 0] = -split  # the rigid mode's double zero, perturbed
+        A[3, 1] = -omega**2  # the elastic mode
+        ss = StateSpace(A, np.zeros((4, 0)), np.zeros((0, 4)), np.zeros((0, 0)), ["a", "b", "a_dot", "b_dot"], [],
+                        [], 0.0, np.zeros(4))
+        assert ss.frequencies() == pytest.approx([22.0], rel=1e-12), split
+
+
 def test_linearize_clamped_free_beam_frequencies(build_model):
     """A clamped EB link at rest: the eigenvalues of A are the clamped-free frequencies, both planes."""
     from test_flexible import ALU, BETA_L, STRIP, clamped_eb_spec
