@@ -43,6 +43,21 @@ def _number(el, attr, problems, what):
     return value
 
 
+def _first_definition(el, kind, lines, problems):
+    """The name of a ``<link>`` or ``<joint>`` defined for the first time (its line noted in ``lines``),
+    else ``None`` with the problem: no name, or a name defined before."""
+    name, line = el.get("name"), el.sourceline
+    if not name:
+        problems.append((f"line {line}", f"<{kind}> without a name; fix: give it name=\"...\""))
+        return None
+    if name in lines:
+        problems.append((f"line {line}", f"{kind} {name!r} is defined twice (first on line {lines[name]}); "
+                                         "fix: rename one"))
+        return None
+    lines[name] = line
+    return name
+
+
 def check(path) -> Facts:
     """Parse ``path`` strictly and check its tree; a :class:`SpecError` lists every problem with its line."""
     from lxml import etree
@@ -62,27 +77,15 @@ def check(path) -> Facts:
                               "`xacro robot.urdf.xacro > robot.urdf`")], source=source)
     facts, problems = Facts(), []
     for link in root.findall("link"):
-        name = link.get("name")
-        if not name:
-            problems.append((f"line {link.sourceline}", "<link> without a name; fix: give it name=\"...\""))
+        name = _first_definition(link, "link", facts.link_line, problems)
+        if name is None:
             continue
-        if name in facts.link_line:
-            problems.append((f"line {link.sourceline}", f"link {name!r} is defined twice (first on line "
-                                                        f"{facts.link_line[name]}); fix: rename one"))
-            continue
-        facts.link_line[name] = link.sourceline
         _check_inertial(link, name, problems)
     parent_of = {}  # child link -> (joint, line)
     for joint in root.findall("joint"):
-        name, line = joint.get("name"), joint.sourceline
-        if not name:
-            problems.append((f"line {line}", "<joint> without a name; fix: give it name=\"...\""))
+        name, line = _first_definition(joint, "joint", facts.joint_line, problems), joint.sourceline
+        if name is None:
             continue
-        if name in facts.joint_line:
-            problems.append((f"line {line}", f"joint {name!r} is defined twice (first on line "
-                                             f"{facts.joint_line[name]}); fix: rename one"))
-            continue
-        facts.joint_line[name] = line
         ends = {}
         for end in ("parent", "child"):
             el = joint.find(end)
