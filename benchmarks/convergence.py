@@ -2,6 +2,7 @@
 
     python -m benchmarks.convergence            # every case: about 15 min from an empty cache (Korayem's 6 modes dominate)
     python -m benchmarks.convergence --quick    # the chain and the tip mass only: 2 min; prints, writes nothing
+    python -m benchmarks.convergence --cases korayem --korayem-reference 4   # one case; the others stay stored
 
 For each mode basis (:data:`BASES`: ``"clamped-loaded"``, the default, ``"clamped-free"`` and
 ``"static-correction"``) and 1–6 modes per bending direction (:data:`MODES`), the deviation from a
@@ -201,7 +202,8 @@ def markdown(results: dict) -> str:
         out.append("")
     rows = results.get("korayem", [])
     if rows:
-        out += [f"## Korayem arm, 3 s manoeuvre (largest deviation from its {KORAYEM_REFERENCE}-mode "
+        ref = results["meta"].get("korayem_reference_modes", KORAYEM_REFERENCE)
+        out += [f"## Korayem arm, 3 s manoeuvre (largest deviation from its {ref}-mode "
                 f"{BASES[0]} solution, % of each peak)", "",
                 "| modes | basis | upper tip v | upper tip w | forearm tip v | forearm tip w | build (s) |",
                 "|---:|---|---:|---:|---:|---:|---:|"]
@@ -213,22 +215,37 @@ def markdown(results: dict) -> str:
     return "\n".join(out)
 
 
+CASES = ("chain", "tip_mass", "korayem")
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cases", nargs="+", choices=CASES, default=list(CASES),
+                        help="which cases to run (default: all); the others keep their stored results")
     parser.add_argument("--quick", action="store_true", help="the chain and the tip mass only; write nothing")
+    parser.add_argument("--korayem-reference", type=int, default=KORAYEM_REFERENCE, metavar="N",
+                        help=f"modes of Korayem's reference solution (default {KORAYEM_REFERENCE})")
     args = parser.parse_args(argv)
+    cases = ["chain", "tip_mass"] if args.quick else args.cases
     t0 = time.perf_counter()
-    results = {"meta": {"bases": BASES, "modes": MODES}}
-    results["chain"] = chain()
-    results["tip_mass"] = tip_mass()
-    if not args.quick:
-        results["korayem"], results["meta"]["korayem_peaks"] = korayem()
+    stored = RESULTS / "convergence.json"
+    results = json.loads(stored.read_text()) if stored.exists() and not args.quick else {}
+    results.setdefault("meta", {}).update(bases=BASES, modes=MODES)
+    if "chain" in cases:
+        results["chain"] = chain()
+    if "tip_mass" in cases:
+        results["tip_mass"] = tip_mass()
+    if "korayem" in cases:
+        ref = args.korayem_reference
+        results["korayem"], results["meta"]["korayem_peaks"] = korayem(
+            tuple(m for m in KORAYEM_MODES if m < ref), reference=ref)
+        results["meta"]["korayem_reference_modes"] = ref
     results["meta"]["wall_seconds"] = time.perf_counter() - t0
     text = markdown(results)
     print(text)
     if not args.quick:
         RESULTS.mkdir(parents=True, exist_ok=True)
-        (RESULTS / "convergence.json").write_text(json.dumps(results, indent=1))
+        stored.write_text(json.dumps(results, indent=1))
         (RESULTS / "convergence.md").write_text(text + "\n")
 
 

@@ -73,7 +73,7 @@ def in_plane(modes):
 
 def test_tip_mass_equal_to_the_beam_two_modes(build_model):
     """A clamped beam with a tip mass equal to its own mass: with 2 modes in the default basis both
-    frequencies within 1e-4 of the frequency equation (measured 1e-13 through the compiled model); the
+    frequencies within 1e-4 of the frequency equation (measured 3e-15 through the compiled model); the
     clamped–free basis is 1.9 % off on the second (and 1e-2 on the first)."""
     b = tip_mass_betas(1.0, 2)
     ref = np.array(b) ** 2 * math.sqrt(ALU["youngs_modulus"] * STRIP["Iz"] / (RHO_A * 1.0**4))
@@ -236,3 +236,23 @@ def test_tip_load_counts_the_outboard_mass_and_the_inertia_that_turns_with_the_t
     assert math.isclose(mu, (0.2 + 0.5 + 1.0) / rho_a_l, rel_tol=1e-14)
     d = 0.1 + 0.3  # link b's com from link a's tip, along x: it adds m d^2 about y and about z
     assert math.isclose(iota, (1e-3 + 2e-3 + 0.5 * d**2) / (rho_a_l * 0.8**2), rel_tol=1e-12)
+
+
+def test_the_stored_convergence_study_supports_the_default():
+    """``benchmarks/results/convergence.json`` (``python -m benchmarks.convergence``): the default basis meets
+    the chain's 4-mode target and the tip mass's 2-mode one, and is two orders of magnitude closer than
+    clamped–free on the Korayem arm at 4 modes; the Korayem reference is converged (the 6-mode
+    static-correction solution within 0.01 % of it)."""
+    import json
+
+    results = json.loads((free_motion.RESULTS / "convergence.json").read_text())
+    rows = {(r["case"], r["basis"], r["modes"]): r for r in results["chain"] + results["korayem"]}
+    chain = rows["chain", "clamped-loaded", 4]["dev"]
+    assert max(chain["theta1"], chain["theta2"]) <= 0.5 and max(chain["tip1_v"], chain["tip2_v"]) <= 1.0
+    for r in results["tip_mass"]:
+        if r["basis"] == "clamped-loaded":
+            assert max(map(abs, r["error"])) < 1e-10, r
+    loaded, free = rows["korayem", "clamped-loaded", 4]["dev"], rows["korayem", "clamped-free", 4]["dev"]
+    for key in loaded:
+        assert loaded[key] < 0.02 * free[key], (key, loaded, free)
+    assert max(rows["korayem", "static-correction", 6]["dev"].values()) < 0.01
