@@ -17,7 +17,6 @@ from .profiles import Constant, Cycloidal, FromCallable, Quintic, Sine, Table  #
 from .results import Result  # noqa: E402
 from .simulate import simulate  # noqa: E402
 from .sweep import grid, sweep  # noqa: E402
-from . import export, fmu  # noqa: E402
 from .spec import (  # noqa: E402
     Backlash, Body, Controller, Coordinate, Friction, Link, Material, Offset, Payload, Section, Spec, TipLoad,
     Transmission,
@@ -30,3 +29,12 @@ __all__ = [
     "Transmission", "Backlash", "Friction", "Controller", "TipLoad",
     "Constant", "Cycloidal", "Quintic", "Sine", "Table", "FromCallable",
 ]
+
+
+def __getattr__(name):
+    """``appell.export`` and ``appell.fmu`` load on first use: an FMU's XML tooling costs an import."""
+    if name in ("export", "fmu"):
+        import importlib
+
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module 'appell' has no attribute {name!r}")

@@ -15,6 +15,8 @@ import hashlib
 import importlib.util
 import json
 import os
+import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -24,20 +26,51 @@ from .extensions import cache_dir, compile_module, load_built, load_preset, wait
 from .errors import AppellError, NameNotFound, SpecError
 from .layout import PART_KIND, Layout, default_params
 from .profiles import Constant, as_profile
-from .shapes import is_shape_param, shape_param_value
+from .shapes import is_shape_param
 from .spec import Coordinate
 
 FORMULATIONS = {"gibbs-appell": "ga", "newton-euler": "ne", "gibbs-appell-4x4": "ga4"}
+
+
+#: digests of source trees by the (name, mtime, size) of their files: one build asks for the
+#: fingerprint several times over (with and without derivatives, index and preset, shape table), and
+#: an edited file (new mtime or size) is read again
+_DIGESTS: dict[tuple, str] = {}
+
+
+def _files_digest(root: Path, files) -> str:
+    """sha256 over the relative names and bytes of ``files`` under ``root``; read again whenever a
+    file's modification time or size changes (so an edited generator is never missed)."""
+    stats = tuple((p.relative_to(root).as_posix(), st.st_mtime_ns, st.st_size)
+                  for p, st in ((p, p.stat()) for p in files))
+    digest = _DIGESTS.get((str(root), stats))
+    if digest is None:
+        h = hashlib.sha256()
+        for path in files:
+            h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+        digest = _DIGESTS[(str(root), stats)] = h.hexdigest()
+    return digest
 
 
 def codegen_fingerprint() -> str:
     """sha256 over the generator's Python files and templates (read as bytes, no import)."""
     spec = importlib.util.find_spec("appell.codegen")
     root = Path(next(iter(spec.submodule_search_locations)))
-    h = hashlib.sha256()
     files = sorted(p for p in root.rglob("*") if p.suffix in (".py", ".tmpl") and "__pycache__" not in p.parts)
-    for path in files:
-        h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return _files_digest(root, files)
+
+
+def runtime_fingerprint() -> str:
+    """sha256 over what the runtime computes parameter values with besides the spec: appell's own
+    Python files (:mod:`appell.shapes` among them), and the versions of Python, numpy and scipy
+    (the mode roots and shapes go through their ``exp``, ``cos`` and ``brentq``)."""
+    root = Path(__file__).resolve().parent
+    found = importlib.util.find_spec("scipy")
+    scipy_version = Path(found.origin).with_name("version.py") if found and found.origin else None
+    extra = scipy_version.read_bytes() if scipy_version is not None and scipy_version.is_file() else b"?"
+    h = hashlib.sha256(_files_digest(root, sorted(root.glob("*.py"))).encode())
+    for part in (sys.version.encode(), np.__version__.encode(), extra):
+        h.update(part + b"\0")
     return h.hexdigest()
 
 
@@ -135,7 +168,72 @@ def build(spec, formulation: str = "gibbs-appell", *, jacobian: bool = False, pr
     if module is None:
         name, mid = module_name(spec, formulation, jacobian), model_id(spec, formulation, jacobian)
         module = _derive_and_compile(spec, formulation, name, mid, progress, jobs, jacobian)
-    return Model(module, spec, formulation)
+    return Model(module, spec, formulation, shape_values=_stored_shape_values(module, spec))
+
+
+def _shape_names(compiled) -> tuple:
+    """The shape parameters of a compiled model (``"<link>.<section>.int[...]"``, ``"...at1[...]"``)."""
+    return tuple(n for n in compiled.PARAM_NAMES if is_shape_param(n))
+
+
+def _shape_table_path(compiled, spec, names, writable=False):
+    """Where the shape values of ``spec`` on ``compiled`` are stored, and the key they are stored under.
+
+    The key covers everything the values are computed from: the whole spec (beam theory, modes,
+    lengths, section, material ...), the model (its id covers the generator's source), the
+    parameter names and :func:`runtime_fingerprint` (the code that computes them), so a table
+    is never used for anything but exactly what it was computed for."""
+    try:
+        blob = json.dumps(spec.to_dict(), sort_keys=True, separators=(",", ":"), default=repr)
+    except (TypeError, ValueError):
+        return None, None
+    parts = [compiled.MODEL_ID, runtime_fingerprint(), blob, "\0".join(names)]
+    key = hashlib.sha256("\0\0".join(parts).encode()).hexdigest()
+    return cache_dir(writable) / "shapes" / f"{compiled.name}-{key[:32]}.json", key
+
+
+def _stored_shape_values(compiled, spec) -> dict | None:
+    """The shape integrals and tip values of ``spec`` on ``compiled`` (name -> value), computed once
+    and then read from the cache (``cache_dir() / "shapes"``): the integrals cost Python time
+    (seconds for a beam with many modes), a stored table milliseconds. None when the model has
+    none; a missing, damaged or foreign table is computed again and (where the cache is
+    writable) stored."""
+    names = _shape_names(compiled)
+    if not names:
+        return None
+    try:
+        path, key = _shape_table_path(compiled, spec, names)
+    except AppellError:
+        path = key = None
+    if path is not None:
+        try:
+            table = json.loads(path.read_text())
+            if table["key"] == key and tuple(table["names"]) == names and len(table["values"]) == len(names):
+                values = [float(v) for v in table["values"]]
+                if all(np.isfinite(values)):
+                    return dict(zip(names, values))
+        except (OSError, ValueError, KeyError, TypeError):
+            pass
+    values = compute_shape_values(spec, names)
+    try:
+        path, key = _shape_table_path(compiled, spec, names, writable=True)
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(f".{os.getpid()}-{threading.get_ident()}.tmp")  # threads of a sweep too
+            tmp.write_text(json.dumps({"key": key, "model": compiled.name, "names": list(names),
+                                       "values": [values[n] for n in names]}))
+            os.replace(tmp, path)
+    except (OSError, AppellError):  # a read-only cache: computed each time, as before
+        pass
+    return values
+
+
+def compute_shape_values(spec, names) -> dict:
+    """The default values of the shape parameters ``names`` (``"<link>.<section>.int[...]"``,
+    ``"...at1[...]"``) from the spec's beams, computed by :mod:`appell.shapes`."""
+    from .shapes import shape_param_value
+
+    return {n: shape_param_value(spec, n) for n in names}
 
 
 def _rebuild(spec_dict, formulation, jacobian):
@@ -235,7 +333,7 @@ class Model:
     (per coordinate, as it stands: a value at a joint acts on the link side).
     """
 
-    def __init__(self, compiled, spec, formulation="gibbs-appell"):
+    def __init__(self, compiled, spec, formulation="gibbs-appell", *, shape_values=None):
         layout = Layout(spec)
         names = tuple(compiled.PARAM_NAMES)
         physical = tuple(layout.param_names)
@@ -254,7 +352,10 @@ class Model:
         self.deflection_names = list(layout.deflection_names)
         self.joint_force_names = list(layout.joint_force_names)
         self.default_params = default_params(spec, layout)
-        self.default_params.update((n, shape_param_value(spec, n)) for n in names[len(physical):])
+        shapes = names[len(physical):]
+        if shape_values is None or any(n not in shape_values for n in shapes):
+            shape_values = compute_shape_values(spec, shapes)
+        self.default_params.update((n, shape_values[n]) for n in shapes)
         self.ops = dict(compiled.OPS)
         self.module_file = compiled.path
         self._p = np.array([self.default_params[n] for n in self.param_names], dtype=float)

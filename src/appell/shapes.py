@@ -30,7 +30,6 @@ import functools
 import re
 
 import numpy as np
-from scipy.optimize import brentq
 
 _GAUSS_POINTS = 96
 _FACTOR = re.compile(r"^(?:xi\^(\d+)|(phi|chi)(\d+)('*)|([HTD])(\d+)_(\d+))$")
@@ -41,6 +40,7 @@ _FACTOR = re.compile(r"^(?:xi\^(\d+)|(phi|chi)(\d+)('*)|([HTD])(\d+)_(\d+))$")
 @functools.lru_cache(maxsize=None)
 def eb_roots(n: int) -> tuple[float, ...]:
     """First ``n`` roots ``beta`` of ``1 + cos(beta) cosh(beta) = 0`` (clamped–free)."""
+    from scipy.optimize import brentq  # here, not at the top: importing appell stays cheap
     f = lambda b: np.cos(b) * np.cosh(b) + 1.0  # noqa: E731
     roots = []
     for k in range(n):
@@ -145,6 +145,8 @@ class TimoshenkoShapes:
         return np.linalg.det(self._bc_matrix(b))
 
     def _roots(self):
+        from scipy.optimize import brentq
+
         roots, b = [], 0.5
         step = 0.01
         f0 = self._det(b)
@@ -236,14 +238,30 @@ class ShapeFunctions:
         xi = np.atleast_1d(np.asarray(xi, float))
         x, w = _gauss()
         nodes = np.outer(xi, x)
-        return xi * np.sum(w * self(*f, nodes) * self(*g, nodes), axis=1)
+        return xi * np.sum(w * self._evaluated(f, nodes) * self._evaluated(g, nodes), axis=1)
+
+    def _evaluated(self, f, xi):
+        """``self(*f, xi)``, remembered: the running integrals of a model take the same few shapes on
+        the same nodes over and over (``H12``, ``H13`` ... all need ``phi1'``)."""
+        memo = self.__dict__.setdefault("_memo", {})
+        key = (f, xi.shape, xi.tobytes())
+        if key not in memo:
+            memo[key] = self(*f, xi)
+        return memo[key]
+
+    @functools.lru_cache(maxsize=None)
+    def _on_nodes(self, f):
+        """``factor(f)`` at the quadrature nodes: a model's integrals share a few dozen factors."""
+        values = self.factor(f, _gauss()[0])
+        values.setflags(write=False)
+        return values
 
     @functools.lru_cache(maxsize=None)
     def integral(self, key: str) -> float:
         x, w = _gauss()
         values = np.ones_like(x)
         for f in parse_key(key):
-            values = values * self.factor(f, x)
+            values = values * self._on_nodes(f)
         return float(np.sum(w * values))
 
     @functools.lru_cache(maxsize=None)

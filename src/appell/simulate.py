@@ -15,7 +15,6 @@ import time
 import warnings
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from .errors import AppellError, IntegrationError
 from .limits import MotionLimitError, check_prescribed, free_limits
@@ -298,6 +297,8 @@ def _integrate(model, f, drive, method, rk4_method, rk4_steps, t_span, x0, t_eva
             options["jac"] = drive.jacobian
         if events:
             options = dict(options, events=events + list(np.atleast_1d(options.get("events", []))))
+        from scipy.integrate import solve_ivp  # here: importing appell does not pay for scipy.integrate
+
         try:
             sol = solve_ivp(f, t_span, x0, method=method, t_eval=t_eval, rtol=rtol, atol=atol, **options)
         except Exception as exc:
