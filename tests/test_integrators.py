@@ -263,3 +263,70 @@ def test_adaptive_methods_meet_the_period_of_a_large_swing_pendulum(method):
     assert abs(r.x[-1, 0] - r.x[0, 0]) < 1e-7 and abs(r.x[-1, 1]) < 1e-6, r.x[-1]
     half = appell.simulate(model, (0.0, period / 2), method=method, rtol=1e-11, atol=1e-12, samples=2)
     assert abs(half.x[-1, 0] - (-math.pi / 2 - theta0)) < 1e-7  # the other extreme
+
+
+# -- the default method ------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name, t_end", [("two_link_rp", 0.5), ("rotating_extending_link", 0.3),
+                                         ("korayem2017_two_link", 0.1)])
+def test_a_run_naming_no_method_is_dopri5_in_c(presets, name, t_end):
+    """No method: the C dopri5, step for step (its counts, its trajectory), which is scipy's RK45's."""
+    model = presets[name]
+    kw = dict(rtol=1e-10, atol=1e-12, samples=21)
+    default = appell.simulate(model, (0.0, t_end), **kw)
+    named = appell.simulate(model, (0.0, t_end), method="dopri5", **kw)
+    assert "steps" in default.stats and default.stats["nfev"] == named.stats["nfev"]
+    assert np.array_equal(default.x, named.x)
+    scipy_twin = appell.simulate(model, (0.0, t_end), method="RK45", **kw)
+    assert _rel(default.x, scipy_twin.x) < 1e-7
+
+
+def test_without_a_method_a_python_input_or_a_scipy_option_runs_rk45(presets):
+    """What C cannot run (a Python u(t, x), a solve_ivp option) takes scipy's twin of dopri5."""
+    model = presets["two_link_rp"]
+    kw = dict(rtol=1e-10, atol=1e-12, samples=11)
+    law = lambda t, x: -0.5 * x[2:]  # noqa: E731 - damping on both joints, in Python
+    ours = appell.simulate(model, (0.0, 0.3), inputs=law, **kw)
+    assert "nlu" in ours.stats  # scipy's stats
+    assert np.array_equal(ours.x, appell.simulate(model, (0.0, 0.3), inputs=law, method="RK45", **kw).x)
+    dense = appell.simulate(model, (0.0, 0.3), dense_output=True, **kw)
+    assert dense.stats["message"] and _rel(dense.x, appell.simulate(model, (0.0, 0.3), method="dopri5", **kw).x) < 1e-7
+
+
+def test_the_spec_default_method_is_dopri5_and_a_spec_may_name_a_c_method():
+    data = {"name": "pendulum", "link": [{"name": "a", "joint": "R", "body": {"mass": 1.0, "com": [0.2, 0, 0]},
+                                          "revolute": {"initial": 0.3}}]}
+    assert appell.Spec.from_dict(data).simulate.method == "dopri5"
+    for method in ("radau5", "rk4", "dopri5", "DOP853"):
+        spec = appell.Spec.from_dict(dict(data, simulate={"method": method}))
+        assert spec.simulate.method == method
+        assert appell.Spec.from_dict(spec.to_dict()).simulate.method == method
+
+
+@pytest.mark.parametrize("method, kw", [("RK45", {"max_steps": 50}), ("DOP853", {"max_steps": 50}),
+                                        ("dopri5", {"max_steps": 50})])
+def test_an_explicit_method_failing_on_a_stiff_model_suggests_radau5(presets, method, kw):
+    """The Korayem arm (stiff transmissions, flexible links): an explicit method that diverges or gives up
+    says to use radau5."""
+    model = presets["korayem2017_two_link"]
+    with pytest.raises(AppellError, match="radau5"):
+        appell.simulate(model, (0.0, 0.5), method=method, **kw)
+
+
+def test_a_python_rk4_diverging_suggests_radau5(presets):
+    model = presets["korayem2017_two_link"]
+    with pytest.raises((AppellError, FloatingPointError), match="radau5"):
+        appell.simulate(model, (0.0, 0.5), method="rk4", dt=2e-3, inputs=lambda t, x: np.zeros(len(model.q_names)))
+
+
+def test_the_cli_runs_dopri5_unless_the_spec_names_a_method(tmp_path):
+    """``appell simulate``: the spec's method where it names one (the two-link arm: DOP853), else dopri5."""
+    import subprocess
+    import sys
+
+    for example, method in (("cylindrical_arm", "dopri5"), ("two_link_rp", "DOP853")):
+        r = subprocess.run([sys.executable, "-m", "appell.cli", "simulate", EXAMPLES / f"{example}.toml",
+                            "--out", tmp_path / example, "--t-end", "0.05"], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        assert f"with {method} ..." in r.stderr, r.stderr

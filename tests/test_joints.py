@@ -131,7 +131,9 @@ def test_backlash_bouncing_conserves_energy(build_model):
     """Motor and link bounce through the gap again and again; nothing dissipates."""
     model = build_model(drum_spec(BACKLASH, {"initial": 0.0, "initial_rate": 0.0}, "backlash"))
     x0 = np.array([0.0, 0.0, 0.0, 2.0])  # the motor flies through the gap and hits the link
-    result = appell.simulate(model, (0.0, 1.0), x0, rtol=1e-11, atol=1e-12, samples=2001)
+    # the integrator's own error must sit well below the bound: at rtol 1e-11 the contacts leave RK45
+    # 7.8e-9 and dopri5 (the default) 1.1e-8 of drift, at 1e-12 both under 3e-9
+    result = appell.simulate(model, (0.0, 1.0), x0, rtol=1e-12, atol=1e-13, samples=2001)
     delta = result["drum.q_motor"] - result["drum.q"]
     assert (np.abs(delta) < 0.02).mean() > 0.2 and (np.abs(delta) > 0.02).mean() > 0.05  # in and out of the gap
     contacts = np.count_nonzero(np.diff((np.abs(delta) > 0.02).astype(int)) == 1)

@@ -1,5 +1,7 @@
 """Time integration of a built model: integrators in C (``"rk4"``, ``"dopri5"``, ``"radau5"``) or
-scipy's ``solve_ivp``.
+scipy's ``solve_ivp``. Without a method, a run takes ``"dopri5"`` (C), or scipy's ``RK45`` (the
+same algorithm in Python) where C cannot serve: a Python input ``u(t, x)``, or options only
+``solve_ivp`` takes.
 
 The C integrators (:meth:`appell._drive.Drive.rk4`, :meth:`~appell._drive.Drive.dopri5`,
 :meth:`~appell._drive.Drive.radau5`) step the C drive (prescribed motions, inputs, controllers
@@ -24,6 +26,29 @@ SCIPY_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 C_METHODS = ("rk4", "dopri5", "radau5")
 #: scipy methods that use a Jacobian (given the model's analytic one unless ``jac`` is passed)
 IMPLICIT = ("Radau", "BDF", "LSODA")
+#: explicit methods, whose failures on a stiff model suggest ``radau5``
+EXPLICIT = ("RK45", "RK23", "DOP853", "dopri5", "rk4", "RK4")
+#: the options the C adaptive integrators take (``max_steps`` is :func:`simulate`'s own)
+C_OPTIONS = ("max_step", "first_step")
+
+
+def default_method(inputs=None, options=()) -> str:
+    """The method of a run that names none: ``"dopri5"`` in C, or its scipy twin ``"RK45"`` when the
+    inputs are a Python callable ``u(t, x)`` or ``options`` hold one only ``solve_ivp`` takes."""
+    if callable(inputs) and not isinstance(inputs, dict):
+        return "RK45"
+    return "RK45" if set(options) - set(C_OPTIONS) else "dopri5"
+
+
+STIFF_HINT = ("; if the model is stiff (flexible links, stiff transmissions or contacts), use "
+              "method='radau5' (implicit, in C, with the analytic Jacobian)")
+
+
+def _with_stiff_hint(method, message: str) -> str:
+    """``message`` of a failed explicit run, with the advice to try ``radau5`` unless it gives it."""
+    if method not in EXPLICIT or "radau5" in message:
+        return message
+    return message + STIFF_HINT
 
 
 def _second_order_hint(model, message: str, partial=None, start=None) -> str:
@@ -103,7 +128,7 @@ PROGRESS_SECONDS = 0.25
 MAX_STEPS = 1_000_000
 
 
-def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, controllers=None, t_eval=None,
+def simulate(model, t_span, x0=None, p=None, inputs=None, method=None, *, controllers=None, t_eval=None,
              dt=None, rtol=1e-8, atol=1e-10, samples=None, progress=None, max_steps=MAX_STEPS, **options) -> Result:
     """Integrate ``model`` over ``t_span = (t0, t1)`` (s) from ``x0`` (default: the spec's initial state).
 
@@ -113,11 +138,13 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
     Python, without controllers). ``controllers`` replaces the spec's ``[[controller]]``
     tables (a list of :class:`appell.Controller`, ``[]`` for open loop); prescribed
     motions, input profiles and controllers are evaluated in C (:mod:`appell._drive`).
-    ``method`` is ``"rk4"`` (fixed step ``dt``, s; also spelled ``"RK4"``), ``"dopri5"``
+    ``method`` is ``"rk4"`` (fixed step ``dt``, s; also spelled ``"RK4"``), ``"dopri5"`` (the default)
     (explicit, adaptive, ``rtol``/``atol`` as in ``solve_ivp``, options ``max_step`` and
     ``first_step``) or ``"radau5"`` (implicit, for stiff models, with the analytic Jacobian; the
     same options), all in C, or any ``solve_ivp`` method; ``Radau``, ``BDF`` and ``LSODA`` get the
-    analytic Jacobian unless ``jac`` is given (``jac=None``: scipy's finite differences). A model
+    analytic Jacobian unless ``jac`` is given (``jac=None``: scipy's finite differences). With no
+    ``method``, the run takes ``"dopri5"``, or scipy's ``"RK45"`` (the same algorithm) when ``inputs``
+    is a Python callable ``u(t, x)`` or ``options`` hold one that only ``solve_ivp`` takes. A model
     built without derivatives builds them on first need (once; cached). Output at ``t_eval``, or
     ``samples`` evenly spaced times (default 501, or every RK4 step when ``dt`` is given and
     neither is). Other ``options`` go to ``solve_ivp``. ``progress`` receives one-line messages:
@@ -129,6 +156,8 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
     floor, mass matrix no longer positive definite) raises :class:`~appell.IntegrationError`
     naming the time, with the result up to then in its ``.result`` (C integrators).
     """
+    if method is None:
+        method = default_method(inputs, options)
     try:
         t_span = tuple(float(t) for t in t_span)
     except (TypeError, ValueError):
@@ -209,7 +238,7 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method="RK45", *, cont
                                _partial(model, drive, pvec, nz), at) from None
     except FloatingPointError as exc:
         partial = _partial(model, drive, pvec, nz)
-        message = str(exc) + _second_order_hint(model, str(exc), partial, (t_span[0], x0))
+        message = _with_stiff_hint(method, str(exc)) + _second_order_hint(model, str(exc), partial, (t_span[0], x0))
         if drive is None or drive.partial is None:
             if message == str(exc):
                 raise
@@ -266,7 +295,10 @@ def _integrate(model, f, drive, method, rk4_method, rk4_steps, t_span, x0, t_eva
         t, x = drive.rk4(*t_span, x0, dt, t_eval, report, PROGRESS_SECONDS)
         stats = {"nfev": int(drive.nfev), "njev": 0, "steps": rk4_steps, "rejected": 0}
     elif rk4_method:  # a Python u(t, x): the same steps in Python
-        t, x = rk4(f, t_span, x0, dt, t_eval)
+        try:
+            t, x = rk4(f, t_span, x0, dt, t_eval)
+        except AppellError as exc:
+            raise AppellError(_with_stiff_hint("rk4", str(exc))) from None
         stats = {"nfev": 4 * rk4_steps + 1, "njev": 0, "steps": rk4_steps, "rejected": 0}
     elif method in ("dopri5", "radau5"):
         if drive is None:
@@ -308,7 +340,7 @@ def _integrate(model, f, drive, method, rk4_method, rk4_steps, t_span, x0, t_eva
                                        "the run stopped there", None, drive.left_t, limits[k].name) from exc
             raise
         if not sol.success:
-            raise AppellError(f"integration failed at t={sol.t[-1]:.6g}: {sol.message}")
+            raise AppellError(_with_stiff_hint(method, f"integration failed at t={sol.t[-1]:.6g}: {sol.message}"))
         t, x = sol.t, sol.y.T
         stats = {"nfev": int(sol.nfev), "njev": int(sol.njev), "nlu": int(sol.nlu), "message": sol.message}
         hit = next((k for k, te in enumerate(sol.t_events[: len(events)]) if len(te)), None) \

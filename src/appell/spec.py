@@ -385,11 +385,12 @@ class Controller:
 @dataclass
 class Simulation:
     """Defaults of ``appell simulate`` (the ``[simulate]`` table): end time ``t_end`` (s),
-    integrator ``method`` (a scipy ``solve_ivp`` method or ``"RK4"``), tolerances, the
-    fixed step ``dt`` (s) of RK4 and the number of output ``samples``."""
+    integrator ``method`` (``"dopri5"``, the default, ``"radau5"`` or ``"rk4"``, in C, or a scipy
+    ``solve_ivp`` method), tolerances, the fixed step ``dt`` (s) of RK4 and the number of output
+    ``samples``."""
 
     t_end: float = 1.0
-    method: str = "RK45"
+    method: str = "dopri5"
     rtol: float = 1e-8
     atol: float = 1e-10
     dt: float = 1e-3
@@ -878,10 +879,10 @@ def _massless(link: Link) -> bool:
     return body.mass == 0.0 and payload.mass == 0.0 and not any(body.inertia) and not any(payload.inertia)
 
 
-METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA", "RK4")
+METHODS = ("dopri5", "radau5", "rk4", "RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA", "RK4")
 _SIMULATE = {
     "t_end": Number(1.0, lower=0.0, strict=True),
-    "method": Choice(METHODS, "RK45"),
+    "method": Choice(METHODS, "dopri5"),
     "rtol": Number(1e-8, lower=0.0, strict=True),
     "atol": Number(1e-10, lower=0.0, strict=True),
     "dt": Number(1e-3, lower=0.0, strict=True),
