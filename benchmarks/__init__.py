@@ -17,4 +17,9 @@ one job (:mod:`benchmarks.jobs`), run two at a time. ``--quick`` (tiny sizes,
 few loops, under a minute) is what the test suite runs so the benchmark cannot
 rot. The asv-style classes of :mod:`benchmarks.bench_core` and
 :mod:`benchmarks.bench_flexible` time the Gibbs–Appell models for asv.
+
+``python -m benchmarks.first_result [--cold] [--python A B]`` (:mod:`benchmarks.first_result`) times
+what a user waits for, in fresh processes: ``import appell``, opening a built model, its default
+run, and (``--cold``) the build into an empty cache, for every example, the KRB spin-up with 6
+modes and the flexible chain N = 8, installs side by side.
 """

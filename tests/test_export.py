@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import appell
-from appell.extensions import find_c_compiler
+from appell.extensions import default_jobs, find_c_compiler
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 if find_c_compiler()[1] is None:
@@ -33,12 +33,18 @@ def _build_cmake(directory, module):
     build = directory / "build"
     subprocess.run([CMAKE, "-S", str(directory), "-B", str(build), "-DCMAKE_BUILD_TYPE=Release"], check=True,
                    capture_output=True, text=True)
-    subprocess.run([CMAKE, "--build", str(build)], check=True, capture_output=True, text=True)
+    subprocess.run([CMAKE, "--build", str(build), "--parallel", str(default_jobs())], check=True,
+                   capture_output=True, text=True)
     return build / module
 
 
-@pytest.mark.parametrize("example", ["two_link_rp", "korayem2017_two_link"])
-def test_the_exported_program_runs_the_spec_as_simulate_does(tmp_path, example):
+@pytest.mark.parametrize("example, builders", [
+    ("two_link_rp", ("make", "cmake")),
+    ("korayem2017_two_link", ("cmake",)),
+    # the same sources through the Makefile (one compiler call, about a minute): two_link_rp covers it
+    pytest.param("korayem2017_two_link", ("make",), marks=pytest.mark.slow),
+], ids=["two_link_rp-make-cmake", "korayem2017_two_link-cmake", "korayem2017_two_link-make"])
+def test_the_exported_program_runs_the_spec_as_simulate_does(tmp_path, example, builders):
     """two_link_rp: a prescribed slide and input torques; Korayem: flexible links and transmissions, backlash,
     friction and PID controllers with their integral states."""
     spec = appell.Spec.from_toml(EXAMPLES / f"{example}.toml")
@@ -48,7 +54,9 @@ def test_the_exported_program_runs_the_spec_as_simulate_does(tmp_path, example):
     module = module_name(spec, jacobian=True)  # the export carries the derivatives
     written = appell.export.export_c(model, tmp_path / "c")
     assert {p.name for p in written} >= {"main.c", "Makefile", "CMakeLists.txt", f"{module}.h", "appell_runtime.c"}
-    builders = [_build_make, _build_cmake] if CMAKE or os.environ.get("CI") else [_build_make]
+    if not (CMAKE or os.environ.get("CI")):
+        builders = tuple(b for b in builders if b != "cmake") or ("make",)  # no cmake here: make covers it
+    builders = [{"make": _build_make, "cmake": _build_cmake}[b] for b in builders]
     sim = spec.simulate
     method = "radau5" if str(sim.method).lower() in ("radau", "bdf", "lsoda", "radau5") else "dopri5"
     ref = appell.simulate(model, (0.0, sim.t_end), method=method, rtol=sim.rtol, atol=sim.atol,

@@ -63,9 +63,15 @@ def test_parameters_inputs_and_outputs_of_the_fmu(arm_fmu):
     assert np.max(np.abs(cs[f"{tip}.z"] - ref.points()[tip][:, 2])) < 1e-8
 
 
-def test_the_korayem_fmu_with_its_pid_drives_in_co_simulation(tmp_path):
+@pytest.fixture(scope="module")
+def korayem_fmu(tmp_path_factory):
+    """The Korayem arm's FMU, compiled once for the tests below (about a minute of gcc)."""
     model = appell.build(EXAMPLES / "korayem2017_two_link.toml")
-    path = appell.fmu.export_fmu(model, tmp_path / "korayem.fmu")
+    return model, appell.fmu.export_fmu(model, tmp_path_factory.mktemp("fmu") / "korayem.fmu")
+
+
+def test_the_korayem_fmu_with_its_pid_drives_in_co_simulation(korayem_fmu):
+    model, path = korayem_fmu
     assert validate_fmu(str(path)) == []
     ref = appell.simulate(model, (0.0, 0.5), method="dopri5", rtol=1e-12, atol=1e-14, samples=26)
     cs = fmpy.simulate_fmu(str(path), fmi_type="CoSimulation", stop_time=0.5, output_interval=0.02,
@@ -76,12 +82,11 @@ def test_the_korayem_fmu_with_its_pid_drives_in_co_simulation(tmp_path):
         appell.fmu.export_fmu(model, path)
 
 
-def test_directional_derivatives_are_the_analytic_jacobian(tmp_path):
+def test_directional_derivatives_are_the_analytic_jacobian(korayem_fmu):
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Model
 
-    model = appell.build(EXAMPLES / "korayem2017_two_link.toml")
-    path = appell.fmu.export_fmu(model, tmp_path / "k.fmu")
+    model, path = korayem_fmu
     md = read_model_description(str(path))
     assert md.modelExchange.providesDirectionalDerivative
     fmu = FMU2Model(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier=md.modelExchange.modelIdentifier,

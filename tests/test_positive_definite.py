@@ -166,7 +166,8 @@ def test_korayem_at_the_end_pose_of_its_motion_stays_positive_definite(build_mod
     assert reached >= FRACTIONS[-1] * (1 - 1e-9) and worst > 0.0
 
 
-@pytest.mark.parametrize("modes", [2, 4, 6])
+# 6 modes in CI; 2 and 4 are the same check on smaller bases (two more compiled models)
+@pytest.mark.parametrize("modes", [pytest.param(2, marks=pytest.mark.slow), pytest.param(4, marks=pytest.mark.slow), 6])
 def test_free_hub_without_hub_inertia_stays_positive_definite(build_model, modes):
     model = build_model(free_hub_spec(modes))
     worst, reached = probe(model, np.zeros(len(model.q_names)), np.random.default_rng(modes))

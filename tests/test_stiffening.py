@@ -10,7 +10,8 @@ figure):
 
 * ``stiffening = "consistent"`` (the default, ``true``): with 6 modes within 0.5 % of
   the reference's peak over the whole history, and no worse (beyond 0.02 %)
-  with each step from 2 to 4 to 6 modes; the sliding beam within 1.5 %;
+  with each step from 2 to 4 to 6 modes (``slow``: two more compiled models); the
+  sliding beam within 1.5 %;
 * ``stiffening = "second-order"`` keeps its validated accuracy on these prescribed motions (6 modes
   within 0.5 %);
 * ``stiffening = "exact-map"`` (the foreshortening inside the exact Gibbs
@@ -33,21 +34,26 @@ from benchmarks import stiffening  # noqa: E402
 CASES = stiffening.SPINUPS
 
 
-#: the forms and mode counts compared: every count of the default form, 6 modes of the two others
-FORMS = [("consistent", n) for n in stiffening.MODES] + [("second-order", 6), ("exact-map", 6)]
+class Deviations(dict):
+    """``deviations[case, form, modes]``: max |tip_v - reference| in % of the reference's peak, simulated on
+    first use; one compiled model per form and mode count (the hub's cycloid is runtime data), so a run
+    that leaves out the slow mode-convergence check compiles neither the 2- nor the 4-mode model."""
+
+    def __init__(self, build_model):
+        super().__init__()
+        self.build_model = build_model
+
+    def __missing__(self, key):
+        case, form, n = key
+        ref = stiffening.reference(case)
+        model = self.build_model(stiffening.spinup_spec(ref["meta"]["case"], n, form))
+        self[key] = stiffening.run_spinup(model, ref)["dev"]["tip_v"]
+        return self[key]
 
 
 @pytest.fixture(scope="module")
 def deviations(build_model):
-    """``{(case, form, modes): max |tip_v - reference| in % of the reference's peak}``; one compiled model
-    per form and mode count (the hub's cycloid is runtime data)."""
-    out = {}
-    for case in CASES:
-        ref = stiffening.reference(case)
-        for form, n in FORMS:
-            model = build_model(stiffening.spinup_spec(ref["meta"]["case"], n, form))
-            out[case, form, n] = stiffening.run_spinup(model, ref)["dev"]["tip_v"]
-    return out
+    return Deviations(build_model)
 
 
 def test_references_are_converged():
@@ -60,9 +66,15 @@ def test_references_are_converged():
 @pytest.mark.parametrize("case", CASES)
 def test_consistent_stiffening_converges_to_the_exact_beam(deviations, case):
     """Measured at 6 modes: 0.001 / 0.012 / 0.045 / 0.23 % (spin1 / spin5 / spin10 / krb)."""
+    assert deviations[case, "consistent", 6] < 0.5, deviations
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", CASES)
+def test_consistent_stiffening_is_no_worse_with_more_modes(deviations, case):
+    """2, 4 and 6 modes of the same check (two more compiled models): more modes never worse, beyond
+    0.02 % of the peak, where 4 and 6 modes have converged."""
     dev = {n: deviations[case, "consistent", n] for n in stiffening.MODES}
-    assert dev[6] < 0.5, dev
-    # more modes never worse (beyond 0.02 % of the peak, where 4 and 6 modes have converged)
     assert dev[4] <= dev[2] + 0.02 and dev[6] <= dev[4] + 0.02, dev
 
 
