@@ -46,20 +46,23 @@ def appell_cache(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def build_model(appell_cache):
-    """``build_model(spec) -> appell Model``, compiling each topology once per run.
+    """``build_model(spec, jacobian=False) -> appell Model``, compiling each topology once per run.
 
     Models are memoised by their extension's module name (one per topology);
     a second spec of a compiled topology (other profiles, other numbers) gets a
-    model of its own around the same compiled extension.
+    model of its own around the same compiled extension. ``jacobian=True`` compiles
+    the derivatives in at once, for a model whose tests need them (``modes``,
+    ``linearize``, ``jacobian``, ``radau5``): built plain first, the topology would be
+    compiled twice; the library with derivatives serves the plain uses too.
     """
     import appell.models as am
 
     built = {}
 
-    def build(spec):
+    def build(spec, jacobian=False):
         name = am.module_name(spec)
-        if name not in built:
-            built[name] = am.build(spec)
+        if name not in built or (jacobian and not built[name].has_jacobian):
+            built[name] = am.build(spec, jacobian=jacobian)
         model = built[name]
         if model.spec is spec or model.spec.to_dict() == spec.to_dict():
             return model

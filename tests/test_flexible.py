@@ -341,7 +341,7 @@ def energy_run(model, x0, t_end, p=None):
 
 
 def test_clamped_euler_bernoulli_frequencies_both_planes(build_model):
-    model = build_model(clamped_eb_spec())
+    model = build_model(clamped_eb_spec(), jacobian=True)  # modes() takes the derivatives
     rhoA = ALU["density"] * STRIP["area"]
     E = ALU["youngs_modulus"]
     for length in (1.0, 0.63):  # the front length is a runtime parameter
@@ -358,7 +358,7 @@ def test_clamped_euler_bernoulli_frequencies_both_planes(build_model):
 
 def test_clamped_euler_bernoulli_energies_of_a_modal_state(build_model):
     """``V = 1/2 sum EI beta_j^4 / l^3 a_j^2`` and ``T = 1/2 rho A l sum a_j_dot^2`` (orthonormal modes)."""
-    model = build_model(clamped_eb_spec())
+    model = build_model(clamped_eb_spec(), jacobian=True)  # the same library as the frequency tests
     rng = np.random.default_rng(11)
     rhoA = ALU["density"] * STRIP["area"]
     E = ALU["youngs_modulus"]
@@ -406,7 +406,7 @@ def test_tip_mass_frequency_equation_matches_finite_elements():
 
 @pytest.mark.parametrize("mu", [0.1, 0.5, 2.0])
 def test_clamped_link_with_tip_mass_first_frequency(build_model, mu):
-    model = build_model(clamped_eb_spec())
+    model = build_model(clamped_eb_spec(), jacobian=True)  # modes() takes the derivatives
     rhoA = ALU["density"] * STRIP["area"]
     E = ALU["youngs_modulus"]
     L = 1.0
@@ -451,7 +451,7 @@ def test_timoshenko_finite_elements_reach_euler_bernoulli():
                                          pytest.param(50.0, marks=pytest.mark.slow)])
 def test_clamped_timoshenko_frequencies(build_model, slenderness):
     spec = clamped_tbt_spec(slenderness)
-    model = build_model(spec)
+    model = build_model(spec, jacobian=True)  # modes() takes the derivatives
     sec = spec.links[0].section
     rho, E = ALU["density"], ALU["youngs_modulus"]
     G, kappa = ALU["shear_modulus"], 5.0 / 6.0
@@ -716,7 +716,7 @@ def _first_bending():
 def test_spinning_beam_above_first_frequency(build_model, stiffening):
     w1 = _first_bending()
     Omega = 2.0 * w1
-    model = build_model(spin_spec(Omega, stiffening))
+    model = build_model(spin_spec(Omega, stiffening), jacobian=True)
     n = len(model.q_names)
     x0 = np.zeros(2 * n)
     x0[model.q_names.index("arm.v1")] = 1e-3
@@ -779,7 +779,7 @@ def test_stiffening_equals_centrifugal_axial_force(build_model, ratio):
     """K = -df/dq of the spinning beam at a = 0: ``K_vv = K_el + Omega^2 (K_geo - M_vv)``,
     ``K_ww = K_el + Omega^2 K_geo``; errors measured against each mode's elastic stiffness."""
     Omega = ratio * _first_bending()
-    model = build_model(spin_spec(Omega, True))
+    model = build_model(spin_spec(Omega, True), jacobian=True)
     n = len(model.q_names)
     rhoA = ALU["density"] * STRIP["area"]
     x0 = np.zeros(2 * n)

@@ -45,7 +45,7 @@ def matrix_err(a, b):
 
 @pytest.mark.parametrize("joints", [["R", "R", "R"], ["P", "R", "P"], ["RP", "RP"], ["R", "RP", "P", "R"]])
 def test_rigid_chain_jacobian_equals_central_differences(build_model, joints):
-    model = build_model(chain_spec(joints, name="jac_" + "".join(joints).lower()))
+    model = build_model(chain_spec(joints, name="jac_" + "".join(joints).lower()), jacobian=True)
     rng = np.random.default_rng(7)
     for _ in range(3):
         p = random_params(rng, model)
@@ -69,7 +69,7 @@ def _flexible_state(model, rng, scale=0.05, modal=0.01):
 def test_flexible_and_preset_jacobians_equal_central_differences(build_model, example):
     """Sliding EB beams with flexible tails and stiffening (Yuksel), a rotating extending boom, the
     Korayem TBT arm with flexible transmissions, backlash and friction: open loop, spec inputs at t."""
-    model = build_model(appell.Spec.from_toml(EXAMPLES / f"{example}.toml"))
+    model = build_model(appell.Spec.from_toml(EXAMPLES / f"{example}.toml"), jacobian=True)
     rng = np.random.default_rng(3)
     for t in (0.05, 0.3):
         x = _flexible_state(model, rng)
@@ -87,7 +87,7 @@ def test_timoshenko_link_with_flexible_tail_and_stiffening(build_model):
             link["beam"] = "timoshenko"
             link["material"]["shear_modulus"] = 2.6e10
             link["material"]["shear_coefficient"] = 0.85
-    model = build_model(appell.Spec.from_dict(d))
+    model = build_model(appell.Spec.from_dict(d), jacobian=True)
     rng = np.random.default_rng(5)
     x = _flexible_state(model, rng)
     assert matrix_err(model.jacobian(0.2, x), central(lambda y: model.rhs(0.2, y), x)) < 1e-6
@@ -97,7 +97,7 @@ def test_every_joint_law(build_model):
     """Flexible transmissions (one with backlash and inner stiffness), a rigid one, Stribeck friction on
     the motor, exact-sign friction on a prismatic joint: away from the kinks the derivative is that of
     the active side."""
-    model = build_model(every_law_spec())
+    model = build_model(every_law_spec(), jacobian=True)
     rng = np.random.default_rng(11)
     for _ in range(4):
         x = model.x0 + 0.3 * rng.standard_normal(len(model.x0))
@@ -107,7 +107,7 @@ def test_every_joint_law(build_model):
 
 def test_backlash_jacobian_on_each_side_of_the_gap(build_model):
     """Inside the gap the transmission passes only the inner stiffness, outside the full one."""
-    model = build_model(every_law_spec())
+    model = build_model(every_law_spec(), jacobian=True)
     x = model.x0.copy()
     iq, im = model.q_names.index("a.q"), model.q_names.index("a.q_motor")
     nq = len(model.q_names)
@@ -131,7 +131,7 @@ def _drive_check(model, t, s, step=1e-6):
 def test_pd_pid_controllers_and_pid_integrals(build_model):
     """The Korayem arm's drive: PD on the yaw motor, PID on the elevation motor and the extension, their
     integral states among the state."""
-    model = build_model(appell.Spec.from_toml(EXAMPLES / "korayem2017_two_link.toml"))
+    model = build_model(appell.Spec.from_toml(EXAMPLES / "korayem2017_two_link.toml"), jacobian=True)
     drive = model.drive()
     assert drive.nz == 2
     rng = np.random.default_rng(2)
@@ -152,7 +152,7 @@ def test_computed_torque_through_rigid_and_flexible_transmissions(build_model, f
         d["link"][0]["transmission"]["revolute"].update(stiffness=2e5, damping=5.0)
         d["link"][0]["friction"]["revolute"]["side"] = "motor"
         spec = appell.Spec.from_dict(d)
-    model = build_model(spec)
+    model = build_model(spec, jacobian=True)
     rng = np.random.default_rng(4)
     s = model.x0 + 0.2 * rng.standard_normal(len(model.x0))
     assert _drive_check(model, 0.4, s) < 1e-6
@@ -185,7 +185,7 @@ def test_a_model_built_without_derivatives_builds_them_on_first_use(build_model)
 def test_linearize_two_inertia_frequency(build_model):
     K, J_r, n, I_l = 500.0, 3e-4, 10.0, 0.2
     I_m = n * n * J_r
-    model = build_model(drum_spec({"stiffness": K, "rotor_inertia": J_r, "gear_ratio": n}))
+    model = build_model(drum_spec({"stiffness": K, "rotor_inertia": J_r, "gear_ratio": n}), jacobian=True)
     ss = model.linearize(0.0, np.zeros(4))
     assert ss.u_names == ["drum.q"]
     assert rel_err(ss.frequencies()[0] * 2 * math.pi, math.sqrt(K * (1 / I_m + 1 / I_l))) < 1e-9
@@ -197,7 +197,7 @@ def test_linearize_clamped_free_beam_frequencies(build_model):
     """A clamped EB link at rest: the eigenvalues of A are the clamped-free frequencies, both planes."""
     from test_flexible import ALU, BETA_L, STRIP, clamped_eb_spec
 
-    model = build_model(clamped_eb_spec())
+    model = build_model(clamped_eb_spec(), jacobian=True)
     rhoA, E = ALU["density"] * STRIP["area"], ALU["youngs_modulus"]
     for length in (1.0, 0.63):
         p = {"arm.front_length": length, "arm.length": length}
@@ -211,7 +211,7 @@ def test_linearize_clamped_free_beam_frequencies(build_model):
 
 
 def test_modes_equal_a_finite_difference_stiffness(build_model):
-    model = build_model(appell.Spec.from_toml(EXAMPLES / "yuksel1997_fig2.toml"))
+    model = build_model(appell.Spec.from_toml(EXAMPLES / "yuksel1997_fig2.toml"), jacobian=True)
     x = model.x0.copy()
     nq = len(model.q_names)
     u0 = np.zeros(nq)
@@ -222,7 +222,7 @@ def test_modes_equal_a_finite_difference_stiffness(build_model):
 
 
 def test_linearize_outputs_points_and_deflections(build_model):
-    model = build_model(appell.Spec.from_toml(EXAMPLES / "two_link_rp.toml"))
+    model = build_model(appell.Spec.from_toml(EXAMPLES / "two_link_rp.toml"), jacobian=True)
     rng = np.random.default_rng(1)
     x = model.x0 + 0.2 * rng.standard_normal(len(model.x0))
     tip = model.point_names[-1]
@@ -242,7 +242,7 @@ def test_linearize_outputs_points_and_deflections(build_model):
 
 
 def test_state_space_saves_json_and_npz(build_model, tmp_path):
-    model = build_model(appell.Spec.from_toml(EXAMPLES / "two_link_rp.toml"))
+    model = build_model(appell.Spec.from_toml(EXAMPLES / "two_link_rp.toml"), jacobian=True)
     ss = model.linearize(0.0, model.x0)
     ss.save(tmp_path / "a.npz")
     ss.save(tmp_path / "a.json")
@@ -259,7 +259,7 @@ def test_consistent_stiffening_jacobian_at_large_deflections(build_model):
     differences."""
     from test_positive_definite import deflection, free_chain_spec, is_modal
 
-    model = build_model(free_chain_spec())
+    model = build_model(free_chain_spec(), jacobian=True)
     rng = np.random.default_rng(23)
     n = len(model.q_names)
     modal = [k for k, name in enumerate(model.q_names) if is_modal(name)]
