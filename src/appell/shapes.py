@@ -36,8 +36,6 @@ import functools
 import re
 
 import numpy as np
-import scipy.linalg
-from scipy.optimize import brentq
 
 _GAUSS_POINTS = 96
 #: mode bases of a flexible link's front section (see :class:`ShapeFunctions`)
@@ -50,6 +48,7 @@ _FACTOR = re.compile(r"^(?:xi\^(\d+)|(phi|chi)(\d+)('*)|([HTD])(\d+)_(\d+))$")
 @functools.lru_cache(maxsize=None)
 def eb_roots(n: int) -> tuple[float, ...]:
     """First ``n`` roots ``beta`` of ``1 + cos(beta) cosh(beta) = 0`` (clamped–free)."""
+    from scipy.optimize import brentq  # here, not at the top: importing appell stays cheap
     f = lambda b: np.cos(b) * np.cosh(b) + 1.0  # noqa: E731
     roots = []
     for k in range(n):
@@ -168,6 +167,8 @@ class TimoshenkoShapes:
     def _roots(self):
         """The first ``n`` roots, bracketed by sign changes of the determinant on a grid finer than their
         spacing (about ``2 pi sqrt(b)``), a block at a time."""
+        from scipy.optimize import brentq
+
         roots, b = [], 0.5
         cutoff = self.s**2 / np.sqrt(self.gamma)
         f0 = self._det(b)
@@ -300,14 +301,30 @@ class ShapeFunctions:
         xi = np.atleast_1d(np.asarray(xi, float))
         x, w = _gauss()
         nodes = _gauss_square() if xi is x else np.outer(xi, x)
-        return xi * np.sum(w * self(*f, nodes) * self(*g, nodes), axis=1)
+        return xi * np.sum(w * self._evaluated(f, nodes) * self._evaluated(g, nodes), axis=1)
+
+    def _evaluated(self, f, xi):
+        """``self(*f, xi)``, remembered: the running integrals of a model take the same few shapes on
+        the same nodes over and over (``H12``, ``H13`` ... all need ``phi1'``)."""
+        memo = self.__dict__.setdefault("_memo", {})
+        key = (f, xi.shape, xi.tobytes())
+        if key not in memo:
+            memo[key] = self(*f, xi)
+        return memo[key]
+
+    @functools.lru_cache(maxsize=None)
+    def _on_nodes(self, f):
+        """``factor(f)`` at the quadrature nodes: a model's integrals share a few dozen factors."""
+        values = self.factor(f, _gauss()[0])
+        values.setflags(write=False)
+        return values
 
     @functools.lru_cache(maxsize=None)
     def integral(self, key: str) -> float:
         x, w = _gauss()
         values = np.ones_like(x)
         for f in parse_key(key):
-            values = values * self.factor(f, x)
+            values = values * self._on_nodes(f)
         return float(np.sum(w * values))
 
     @functools.lru_cache(maxsize=None)
@@ -371,7 +388,9 @@ class StaticCorrection(_Combination):
         residual = statics - (m_x / np.diag(m_cf)[None, :]) @ modes_ if kept else statics
         m_r, k_r = self.gram(residual)
         scale = 1.0 / np.sqrt(np.diag(m_r))
-        _, vec = scipy.linalg.eigh(scale[:, None] * k_r * scale[None, :], scale[:, None] * m_r * scale[None, :])
+        from scipy.linalg import eigh
+
+        _, vec = eigh(scale[:, None] * k_r * scale[None, :], scale[:, None] * m_r * scale[None, :])
         C = np.vstack([modes_, (scale[:, None] * vec).T @ residual])  # row j: basis function j over the base
         x, w = _gauss()
         phi = C @ self._table("phi", 0, x)
@@ -461,6 +480,8 @@ class LoadedEulerBernoulli:
         return np.linalg.det(self._bc_matrix(beta))
 
     def _roots(self):
+        from scipy.optimize import brentq
+
         grid = np.arange(0.05, (self.n + 2) * np.pi, 0.01)
         values = self._det(grid)
         found = [brentq(self._det, a, b, xtol=1e-15) for a, b, fa, fb in zip(grid, grid[1:], values, values[1:])
