@@ -52,7 +52,7 @@ def reference_value(spec, name):
     """A shape parameter's value as ``shape_param_value`` computed it before anything was memoised."""
     m = shapes._SHAPE_PARAM.match(name)
     link = next(link for link in spec.links if link.name == m["link"])
-    sf = shapes.link_shapes(link)
+    sf = shapes.section_shapes(spec, link, m["section"])  # the link's basis (issue 25), fresh
     if m["kind"] == "int":
         x, w = shapes._gauss()
         values = np.ones_like(x)
