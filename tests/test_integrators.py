@@ -210,10 +210,9 @@ def test_radau5_meets_its_tolerance_on_a_known_solution(two_inertia):
 def test_scipys_implicit_methods_get_the_analytic_jacobian(presets, monkeypatch):
     """Radau, BDF and LSODA are handed the compiled Jacobian (and call it: once per ``njev``); ``jac=None``
     gives scipy's finite differences, to the same solution."""
-    import importlib
+    import scipy.integrate
 
-    sim = importlib.import_module("appell.simulate")
-    real, seen = sim.solve_ivp, {}
+    real, seen = scipy.integrate.solve_ivp, {}  # appell.simulate imports it from there at the call
 
     def spy(f, t_span, x0, **kw):
         jac = kw.get("jac")
@@ -226,7 +225,7 @@ def test_scipys_implicit_methods_get_the_analytic_jacobian(presets, monkeypatch)
             kw["jac"] = counted
         return real(f, t_span, x0, **kw)
 
-    monkeypatch.setattr(sim, "solve_ivp", spy)
+    monkeypatch.setattr(scipy.integrate, "solve_ivp", spy)
     model = presets["rotating_extending_link"]
     kw = dict(rtol=1e-8, atol=1e-11, samples=21)
     analytic = appell.simulate(model, (0.0, 0.2), method="Radau", **kw)
