@@ -163,10 +163,6 @@ def material_derivative(F: Field, dt, rate) -> Field:
     return out
 
 
-def diff(F: Field, sym) -> Field:
-    return F.map_scalars(lambda x: sp.diff(x, sym))
-
-
 class ShapeIntegrals:
     """Registers the shape integrals (and tip values) a section's equations use as parameters."""
 

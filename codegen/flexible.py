@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from .fields import ONE, Field, ShapeIntegrals, basis, cross_const, diff, dot, material_derivative, mul_basis, outer_sym
+from .fields import ONE, Field, ShapeIntegrals, basis, cross_const, dot, material_derivative, mul_basis, outer_sym
 from .links import LinkModel
 from .spatial import SpatialInertia, Wrench
 from .truncation import EPSILON
@@ -230,7 +230,7 @@ class Section:
         for plane, g in ((self.v, gv), (self.w, gw)):
             P = pair_products(plane)
             for _, c in plane:
-                grad[c] = 2 * scale * sp.Add(*(sp.diff(P[r], c) * g[r] for r in range(len(pairs)) if P[r] != 0))
+                grad[c] = 2 * scale * sp.Add(*(o.partial(P[r], c) * g[r] for r in range(len(pairs)) if P[r] != 0))
         if self.v and self.w:
             mixed = [(j, k, cj, ck) for j, cj in self.v for k, ck in self.w]
             X = {(r[:2], q[:2]): reg.integral(basis(0, curv(r[0]), curv(r[1]), ("T", q[0], q[1])))
@@ -300,14 +300,14 @@ class FlexibleLink(LinkModel):
                 A = material_derivative(V, self.dt, rate)
                 if k == 0:
                     Vt = V.transverse()
-                    dVt = {c.info.name: Vt.map_scalars(lambda e, c=c: sp.diff(e, c.qd)) for c in self.internal}
+                    dVt = {c.info.name: Vt.map_scalars(lambda e, c=c: self.partial(e, c.qd)) for c in self.internal}
                     hint0 = f"{self.name}_{sec.tag}air"
                     self.air.append((sec, self._name(Vt, hint0 + "V"),
                                      {n: self._name(F, hint0 + "d") for n, F in dVt.items() if F.terms}))
                 A0 = A.map_scalars(lambda e: e.xreplace(zero))
                 # partial velocities (= partial accelerations): d(DP)/d(q_dot), which for eta is not
                 # dP/d(eta) at fixed xi, because sliding also carries the material along xi
-                partial = {c.info.name: diff(V, c.qd) for c in self.internal}
+                partial = {c.info.name: V.map_scalars(lambda e, c=c: self.partial(e, c.qd)) for c in self.internal}
                 hint = f"{self.name}_{sec.tag}{k}"
                 rows.append(FieldMotion(
                     weight,
@@ -355,8 +355,8 @@ class FlexibleLink(LinkModel):
         self._dw0 = b.vec(tuple(e.xreplace(zero) for e in dw_raw), f"{n}_dwT0")
         self._screws = {}
         for c in self.internal:
-            v = tuple(sp.diff(e, c.qd) for e in dp_raw)
-            w = tuple(sp.diff(e, c.qd) for e in w_raw)
+            v = tuple(self.partial(e, c.qd) for e in dp_raw)
+            w = tuple(self.partial(e, c.qd) for e in w_raw)
             self._screws[c.info.name] = (b.vec(matTvec(self.tip_R, v), f"{c.info.name}_sv"),
                                          b.vec(matTvec(self.tip_R, w), f"{c.info.name}_sw"))
         self._deflections = {"tip_v": front.reg.evaluate_at_tip(front.local)[1],
@@ -521,20 +521,20 @@ class FlexibleLink(LinkModel):
         Q = {}
         modal = [c for c in self.internal if c.info.kind != "eta"]
         for c in self.internal:
-            Q[c.info.name] = -sp.diff(V, c.q)
+            Q[c.info.name] = -self.partial(V, c.q)
         for sec in self.sections:
             V4, grad = self._curvature(sec)
             if V4 == 0:
                 continue
             for c in self.internal:
                 if c.info.kind == "eta":  # V4 = (...) / l^5
-                    Q[c.info.name] += 5 * V4 * sp.diff(sec.l, c.q) / sec.l
+                    Q[c.info.name] += 5 * V4 * self.partial(sec.l, c.q) / sec.l
                 elif c.q in grad:
                     Q[c.info.name] -= grad[c.q]
         kv = p[f"{n}.kelvin_voigt"]
         for c in modal:
-            dV = sp.diff(V, c.q)
-            Q[c.info.name] += -kv * sp.Add(*(sp.diff(dV, o.q) * o.qd for o in modal))
+            dV = self.partial(V, c.q)
+            Q[c.info.name] += -kv * sp.Add(*(self.partial(dV, o.q) * o.qd for o in modal))
         gamma = p[f"{n}.air"]
         for sec, Vt, dVt in self.air:
             for name, dV in dVt.items():

@@ -27,6 +27,7 @@ import sympy as sp
 from appell.layout import INERTIA_KEYS
 
 from .bodies import LinkGibbs, RigidBody
+from .rates import Directional
 from .spatial import SpatialInertia, Wrench
 from .vectors import E_X, IDENTITY, ZERO, ZERO3, add, cross, scale
 
@@ -47,22 +48,30 @@ class LinkModel:
         """Register the time derivative of a named intermediate (a Symbol), for :meth:`dt`."""
         if isinstance(sym, sp.Symbol):
             self._rates[sym] = rate
+            self._dt = None
 
     # -- time derivatives along the internal coordinates -------------------------
     def dt(self, expr):
         """``d/dt`` of an expression of the internal coordinates and their rates (and of the named
-        intermediates registered with :meth:`rate_of`)."""
-        expr = sp.sympify(expr)
-        out = []
-        for c in self.internal:
-            if c.q != 0 and expr.has(c.q):
-                out.append(sp.diff(expr, c.q) * c.qd)
-            if c.qd != 0 and expr.has(c.qd):
-                out.append(sp.diff(expr, c.qd) * c.qdd)
-        for sym, rate in self._rates.items():
-            if expr.has(sym):
-                out.append(sp.diff(expr, sym) * rate)
-        return sp.Add(*out)
+        intermediates registered with :meth:`rate_of`), in one memoised pass (:mod:`.rates`)."""
+        if getattr(self, "_dt", None) is None:
+            rates = {}
+            for c in self.internal:
+                if c.q != 0:
+                    rates[c.q] = c.qd
+                if c.qd != 0:
+                    rates[c.qd] = c.qdd
+            rates.update(self._rates)
+            self._dt = Directional(rates)
+        return self._dt(expr)
+
+    def partial(self, expr, sym):
+        """``d expr / d sym``, memoised per symbol over the link's shared subtrees (:mod:`.rates`)."""
+        cache = self.__dict__.setdefault("_partials", {})
+        d = cache.get(sym)
+        if d is None:
+            d = cache[sym] = Directional({sym: 1})
+        return d(expr)
 
     def free_qdd_zero(self):
         """Substitution that sets the accelerations of free internal coordinates to zero."""
@@ -91,7 +100,7 @@ class LinkModel:
     def tip_screw(self, name):
         """Partial velocity and angular velocity of the tip frame for coordinate ``name``, tip frame."""
         c = next(c for c in self.internal if c.info.name == name)
-        return tuple(sp.diff(e, c.q) for e in self.tip_p()), ZERO3
+        return tuple(self.partial(e, c.q) for e in self.tip_p()), ZERO3
 
     def own_gibbs(self, aC, alC, wC, bias):
         """``(Wrench about the collar, {coordinate name: dS/dq_ddot})`` of the link's own mass.
