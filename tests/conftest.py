@@ -6,7 +6,9 @@ topology once per run; random physical parameters then go in as runtime
 overrides (``p`` dicts), so one compiled model serves many random chains.
 
 Without ``$APPELL_CACHE`` the builds go to a temporary directory of the
-session, never into the user's cache.
+session (one for all workers of a ``pytest -n`` run: the cache's file locks
+make a worker wait for a topology another one is compiling), never into the
+user's cache.
 
 The helpers at the bottom build references that do not use appell's
 derivation: random physically valid parameters and the same chain as a
@@ -36,7 +38,11 @@ def appell_cache(tmp_path_factory):
     if os.environ.get("APPELL_CACHE"):
         yield os.environ["APPELL_CACHE"]
         return
-    path = tmp_path_factory.mktemp("appell_cache")
+    if os.environ.get("PYTEST_XDIST_WORKER"):  # one cache for all workers of a pytest-xdist run
+        path = tmp_path_factory.getbasetemp().parent / "appell_cache"
+        path.mkdir(exist_ok=True)
+    else:
+        path = tmp_path_factory.mktemp("appell_cache")
     os.environ["APPELL_CACHE"] = str(path)
     try:
         yield str(path)
