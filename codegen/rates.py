@@ -56,13 +56,16 @@ class Directional:
             if dx == 0:
                 return _ZERO if db == 0 else ex * base ** (ex - 1) * db
             return e * (dx * sp.log(base) + (ex * db / base if db != 0 else _ZERO))
-        if isinstance(e, sp.Function) and not isinstance(e, sp.core.function.AppliedUndef):
+        if isinstance(e, sp.Function) and not isinstance(e, (sp.core.function.AppliedUndef, sp.Piecewise)):
             terms = []
-            for i, a in enumerate(e.args):
-                da = self(a)
-                if da != 0:
-                    terms.append(e.fdiff(i + 1) * da)
-            return sp.Add(*terms) if terms else _ZERO
+            try:
+                for i, a in enumerate(e.args):
+                    da = self(a)
+                    if da != 0:
+                        terms.append(e.fdiff(i + 1) * da)
+                return sp.Add(*terms) if terms else _ZERO
+            except sp.core.function.ArgumentIndexError:
+                pass  # a function without a rule for some argument: sympy's own rules below
         # anything else (Piecewise, Derivative, an undefined function ...): sympy's own rules
         syms = e.free_symbols
         return sp.Add(*(sp.diff(e, s) * r for s, r in self.rates.items() if s in syms))
