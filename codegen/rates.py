@@ -30,6 +30,8 @@ class Directional:
         self.memo: dict = {}
 
     def __call__(self, e):
+        if not self.rates:
+            return _ZERO
         e = sp.sympify(e)
         hit = self.memo.get(e)
         if hit is None:
