@@ -271,9 +271,18 @@ def functions(eom, prefix: str, count_parts: bool = False) -> list[Function]:
         Function(f"{prefix}_mass_matrix", f"{common}, double *mass", full, "mass matrix M, nq x nq row-major"),
         Function(f"{prefix}_forcing", f"{common}, const double *u, double *f", force, "forcing f of M qdd = f"),
     ]
-    return parts if count_parts else [
-        Function(f"{prefix}_rhs_terms", f"{common}, const double *u, double *work, double *xdot", lower + rhs_force,
-                 "lower triangle of M into work and f into xdot[nq:]"),
+    if count_parts:
+        return parts
+    if eom.accelerations is None:
+        rhs = Function(f"{prefix}_rhs_terms", f"{common}, const double *u, double *work, double *xdot",
+                       lower + rhs_force, "lower triangle of M into work and f into xdot[nq:]")
+    else:
+        rhs = Function(f"{prefix}_rhs_direct", f"{common}, const double *u, double *xdot, double *pivot",
+                       [(f"xdot[{nq + i}]", e) for i, e in enumerate(eom.accelerations)]
+                       + [(f"pivot[{i}]", e) for i, e in enumerate(eom.pivots)],
+                       "q_ddot into xdot[nq:] by the O(N) recursion, and its pivots")
+    return [
+        rhs,
         Function(
             f"{prefix}_inverse_dynamics",
             "double t, const double *x, const double *qdd, const double *pr, const double *p, double *tau",
@@ -297,6 +306,69 @@ def functions(eom, prefix: str, count_parts: bool = False) -> list[Function]:
                  [(f"frames[{k}]", e) for k, e in enumerate(eom.frames)],
                  "per link: collar origin and collar rotation (rows), base frame"),
     ]
+
+# rhs by M and f: rhs_terms is emitted (one CSE over the lower triangle of M and f), rhs solves by Cholesky
+_RHS_TERMS_EMITTED = """/* The lower triangle of M into work and f into xdot[nq:], one CSE over both: the hot path of rhs. */
+static void ${prefix}_rhs_terms(double t, const double *x, const double *pr, const double *p, const double *u,
+                                double *work, double *xdot)
+{
+    (void)t; (void)x; (void)pr; (void)p; (void)u; (void)work; (void)xdot;
+${body_rhs_terms}
+}
+
+"""
+
+_RHS_CHOLESKY = """int ${prefix}_rhs(double t, const double *x, const double *pr, const double *p, const double *u, double *xdot)
+{
+    double work[${PREFIX}_NQ > 0 ? ${PREFIX}_NQ * ${PREFIX}_NQ : 1];
+    for (int i = 0; i < ${PREFIX}_NQ; ++i) xdot[i] = x[${PREFIX}_NQ + i];
+    ${prefix}_rhs_terms(t, x, pr, p, u, work, xdot);
+    int rc = ${prefix}_cholesky(${PREFIX}_NQ, work);
+    if (!rc) ${prefix}_cholesky_apply(${PREFIX}_NQ, work, xdot + ${PREFIX}_NQ);
+    return rc;
+}
+"""
+
+# rhs by the O(N) recursion (EquationsOfMotion.accelerations): rhs_direct is emitted; M and f, which
+# mass_matrix, forcing and the Jacobian need, come from the inverse dynamics (M e_j = tau(e_j) - tau(0))
+_RHS_TERMS_FROM_ID = """/* The lower triangle of M into work and f into xdot[nq:] from the inverse dynamics (the O(N)
+ * formulation emits no mass-matrix expressions): M e_j = tau(e_j) - tau(0), f = u - tau(0). */
+static void ${prefix}_rhs_terms(double t, const double *x, const double *pr, const double *p, const double *u,
+                                double *work, double *xdot)
+{
+    enum { NQ = ${PREFIX}_NQ, NE = ${PREFIX}_NEFFORT };
+    double qdd[NQ > 0 ? NQ : 1] = {0.0}, tau0[NE > 0 ? NE : 1], tau[NE > 0 ? NE : 1];
+    ${prefix}_inverse_dynamics(t, x, qdd, pr, p, tau0);
+    for (int i = 0; i < NQ; ++i) xdot[NQ + i] = u[i] - tau0[i];
+    for (int j = 0; j < NQ; ++j) {
+        qdd[j] = 1.0;
+        ${prefix}_inverse_dynamics(t, x, qdd, pr, p, tau);
+        qdd[j] = 0.0;
+        for (int i = j; i < NQ; ++i) work[i * NQ + j] = tau[i] - tau0[i];
+    }
+}
+
+"""
+
+_RHS_DIRECT = """/* q_ddot into xdot[nq:] by the O(N) articulated recursion, and the pivots of its condensations (one per
+ * free coordinate, all positive iff M is positive definite). */
+static void ${prefix}_rhs_direct(double t, const double *x, const double *pr, const double *p, const double *u,
+                                 double *xdot, double *pivot)
+{
+    (void)t; (void)x; (void)pr; (void)p; (void)u; (void)xdot; (void)pivot;
+${body_rhs_direct}
+}
+
+int ${prefix}_rhs(double t, const double *x, const double *pr, const double *p, const double *u, double *xdot)
+{
+    double pivot[${PREFIX}_NQ > 0 ? ${PREFIX}_NQ : 1];
+    for (int i = 0; i < ${PREFIX}_NQ; ++i) xdot[i] = x[${PREFIX}_NQ + i];
+    ${prefix}_rhs_direct(t, x, pr, p, u, xdot, pivot);
+    for (int i = 0; i < ${PREFIX}_NQ; ++i)
+        if (!(pivot[i] > 0.0)) return i + 1;
+    return 0;
+}
+"""
 
 
 def _template(name: str) -> string.Template:
@@ -426,18 +498,25 @@ def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None 
     lay = eom.layout
     nq = lay.nq
     ops = {e.name[len(prefix) + 1 :]: dict(sorted(e.ops.items())) for e in emitted}
+    direct = eom.accelerations is not None
     chol = cholesky_ops(nq)
-    ops["rhs"] = dict(sorted((Counter(ops["rhs_terms"]) + chol).items()))
+    if direct:  # rhs is rhs_direct alone (rhs_terms, for M, f and the Jacobian, calls inverse_dynamics nq + 1 times)
+        ops["rhs"] = dict(ops["rhs_direct"])
+    else:
+        ops["rhs"] = dict(sorted((Counter(ops["rhs_terms"]) + chol).items()))
     ops["cholesky"] = dict(sorted(chol.items()))
     if jacobian:  # rhs, then 2 nq solves (and nq for M^-1 when asked, not counted)
         solves = Counter({k: 2 * nq * v for k, v in solve_ops(nq).items()})
-        ops["jacobian"] = dict(sorted((Counter(ops["rhs"]) + Counter(ops["id_jacobian"]) + solves).items()))
+        factor = Counter(ops["rhs"]) if not direct else \
+            Counter({k: (nq + 1) * v for k, v in ops["inverse_dynamics"].items()}) + chol  # rhs_terms from ID
+        ops["jacobian"] = dict(sorted((factor + Counter(ops["id_jacobian"]) + solves).items()))
     header_ops = dict(ops)
     ops.update({e.name[len(prefix) + 1 :]: dict(sorted(e.ops.items())) for e in parts})
     op_lines = "\n".join(
         f" *   {name:<18} {total(Counter(o)):>7} ops  ({', '.join(f'{k} {v}' for k, v in o.items())})"
         for name, o in header_ops.items()
-    ) + "\n *   (mass_matrix and forcing call rhs_terms)"
+    ) + ("\n *   (rhs is the O(N) recursion rhs_direct; rhs_terms, which mass_matrix, forcing and the Jacobian"
+         "\n *   call, is nq + 1 inverse dynamics)" if direct else "\n *   (mass_matrix and forcing call rhs_terms)")
     stamp = {
         "generator": f"appell {appell.__version__}",
         "codegen": codegen_fingerprint()[:16],
@@ -492,7 +571,11 @@ def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None 
         + "\n".join(prototypes) + "\n" if prototypes else ""
     header = _template("model.h.tmpl").substitute(
         subs, jacobian_prototypes=string.Template(_JACOBIAN_PROTOTYPES).substitute(subs) if jacobian else "")
-    source = _template("model.c.tmpl").substitute(subs, **body, **jacobian_subs,
+    rhs_subs = dict(
+        rhs_terms_function=string.Template(_RHS_TERMS_FROM_ID if direct else _RHS_TERMS_EMITTED).substitute(subs, **body),
+        rhs_function=string.Template(_RHS_DIRECT if direct else _RHS_CHOLESKY).substitute(subs, **body),
+    )
+    source = _template("model.c.tmpl").substitute(subs, **body, **jacobian_subs, **rhs_subs,
                                                   names_array=_c_strings(eom.param_names),
                                                   metadata=_c_literal(json.dumps(metadata, sort_keys=True)),
                                                   part_prelude=prelude)

@@ -42,6 +42,11 @@ class EquationsOfMotion:
     joint_forces: list = field(default_factory=list)  # (name, expr): Layout.joint_force_names
     reactions: list = field(default_factory=list)  # 6 per link: force, moment at the collar, collar frame
     frames: list = field(default_factory=list)  # 12 per link: collar origin, then collar rotation (rows), base frame
+    # the O(N) forward dynamics, where a formulation emits it (.gibbs_appell_on): q_ddot of the free
+    # coordinates (with u) and the pivots of its condensations (one per free coordinate, > 0 iff M is
+    # positive definite); None: rhs solves M q_ddot = f
+    accelerations: list | None = None
+    pivots: list | None = None
     seconds: float = 0.0
     notes: dict = field(default_factory=dict)
     # found once per model by needed_defs / symengine_def, shared by every emitted function
@@ -102,7 +107,8 @@ class EquationsOfMotion:
         Returns a dict of functions with the argument order of the C interface:
         ``mass_matrix(q, pr, p)``, ``forcing(q, qd, pr, p, u)``,
         ``inverse_dynamics(q, qd, qdd, pr, p)``, ``energy(q, qd, pr, p)``,
-        ``points(q, pr, p)``, ``joint_forces(q, qd, pr, p)``, ``reactions(q, qd, qdd, pr, p)``. The intermediates go in as sympy's ``cse`` hook, so
+        ``points(q, pr, p)``, ``joint_forces(q, qd, pr, p)``, ``reactions(q, qd, qdd, pr, p)`` and, where
+        the formulation has them, ``accelerations(q, qd, pr, p, u)`` and ``pivots(q, qd, pr, p, u)``. The intermediates go in as sympy's ``cse`` hook, so
         nothing is expanded.
         """
         s = self.symbols
@@ -119,6 +125,9 @@ class EquationsOfMotion:
             "points": make([s.q, s.pr, s.params], self.points),
             "joint_forces": make([s.q, s.qd, s.pr, s.params], [e for _, e in self.joint_forces]),
             "reactions": make([s.q, s.qd, s.qdd, s.pr, s.params], self.reactions),
+            **({} if self.accelerations is None else
+               {"accelerations": make([s.q, s.qd, s.pr, s.params, s.u], self.accelerations),
+                "pivots": make([s.q, s.qd, s.pr, s.params, s.u], self.pivots)}),
         }
 
     def needed_defs(self, outputs):

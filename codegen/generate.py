@@ -14,6 +14,7 @@ _FORMULATIONS = {
     "gibbs-appell": "gibbs_appell",
     "newton-euler": "newton_euler",
     "gibbs-appell-4x4": "gibbs_appell_4x4",
+    "gibbs-appell-on": "gibbs_appell_on",
 }
 
 

@@ -52,23 +52,19 @@ def friction_force(v, p, pre, law):
     return level * sgn + p[pre + "viscous"] * v
 
 
-def add_joint_models(eom, spec):
-    """``eom`` with the rotor inertias, transmissions and friction of ``spec`` added (in place)."""
-    layout, s = eom.layout, eom.symbols
+def joint_terms(layout, s, spec):
+    """What the joint models of ``spec`` add, coordinate by coordinate: ``(inertia, forces, outputs, T, V)``
+    with ``inertia[name]`` the reflected rotor inertia on coordinate ``name`` (its mass-matrix diagonal),
+    ``forces[name]`` the list of generalised forces on it, ``outputs`` the ``joint_forces`` and ``T``, ``V``
+    the rotors' kinetic and the transmissions' potential energy. :func:`add_joint_models` adds them to the
+    equations of any formulation; the O(N) forward dynamics (:mod:`.gibbs_appell_on`) puts them in the
+    coordinate's own block."""
     p = s.p
-    q_index = {n: k for k, n in enumerate(layout.q_names)}
-    effort_index = {n: k for k, n in enumerate(layout.effort_names)}
-    M = [list(row) for row in eom.mass_matrix]
-    f = list(eom.forcing)
-    tau = list(eom.inverse_dynamics)
-    T, V = eom.kinetic_energy, eom.potential_energy
-    outputs = []
+    inertia, forces, outputs = {}, {}, []
+    T, V = ZERO, ZERO
 
-    def act(name, force, qdd_term=ZERO):
-        """Add the generalised force ``force`` (and inertia term ``J qdd``) on coordinate ``name``."""
-        if name in q_index:
-            f[q_index[name]] += force
-        tau[effort_index[name]] += qdd_term - force
+    def act(name, force):
+        forces.setdefault(name, []).append(force)
 
     for link in spec.links:
         for part, kind in PART_KIND.items():
@@ -83,10 +79,7 @@ def add_joint_models(eom, spec):
                 J = p[pre + "gear_ratio"] ** 2 * p[pre + "rotor_inertia"]
                 rotor = motor or joint
                 qm, qmd, qmdd = s.coordinate[rotor]
-                if rotor in q_index:
-                    k = q_index[rotor]
-                    M[k][k] += J
-                act(rotor, ZERO, J * qmdd)
+                inertia[rotor] = inertia.get(rotor, ZERO) + J
                 T += J * qmd**2 / 2
             if motor is not None:
                 K, C = p[pre + "stiffness"], p[pre + "damping"]
@@ -106,10 +99,32 @@ def add_joint_models(eom, spec):
                 act(on, -F)
                 outputs.append((f"{on}.friction", F))
     assert [n for n, _ in outputs] == layout.joint_force_names
+    return inertia, forces, outputs, T, V
+
+
+def add_joint_models(eom, spec):
+    """``eom`` with the rotor inertias, transmissions and friction of ``spec`` added (in place)."""
+    layout, s = eom.layout, eom.symbols
+    q_index = {n: k for k, n in enumerate(layout.q_names)}
+    effort_index = {n: k for k, n in enumerate(layout.effort_names)}
+    M = [list(row) for row in eom.mass_matrix]
+    f = list(eom.forcing)
+    tau = list(eom.inverse_dynamics)
+    inertia, forces, outputs, T, V = joint_terms(layout, s, spec)
+    for name, J in inertia.items():
+        if name in q_index:
+            k = q_index[name]
+            M[k][k] += J
+        tau[effort_index[name]] += J * s.coordinate[name][2]
+    for name, terms in forces.items():
+        for force in terms:
+            if name in q_index:
+                f[q_index[name]] += force
+            tau[effort_index[name]] -= force
     eom.mass_matrix, eom.forcing, eom.inverse_dynamics = M, f, tau
-    eom.kinetic_energy, eom.potential_energy = T, V
+    eom.kinetic_energy, eom.potential_energy = eom.kinetic_energy + T, eom.potential_energy + V
     eom.joint_forces = outputs
     return eom
 
 
-__all__ = ["add_joint_models", "dead_zone", "friction_force"]
+__all__ = ["add_joint_models", "dead_zone", "friction_force", "joint_terms"]

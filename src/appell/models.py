@@ -29,7 +29,7 @@ from .profiles import Constant, as_profile
 from .shapes import is_shape_param
 from .spec import Coordinate
 
-FORMULATIONS = {"gibbs-appell": "ga", "newton-euler": "ne", "gibbs-appell-4x4": "ga4"}
+FORMULATIONS = {"gibbs-appell": "ga", "newton-euler": "ne", "gibbs-appell-4x4": "ga4", "gibbs-appell-on": "gaon"}
 
 
 #: digests of source trees by the (name, mtime, size) of their files: one build asks for the
