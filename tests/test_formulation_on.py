@@ -206,3 +206,46 @@ def test_report_agreement():
     """Prints the worst differences seen above (run with ``-s``)."""
     for name, (err, allowed, residual) in sorted(WORST.items()):
         print(f"O(N) vs M^-1 f {name:>28}: {err:.1e} (allowed {allowed:.0e}), backward residual {residual:.0e}")
+
+
+# -- the choice ---------------------------------------------------------------------------------
+
+
+def test_auto_builds_the_formulation_with_fewer_rhs_operations():
+    from appell.models import AUTO, choose_formulation, rhs_op_counts
+
+    spec = chain_spec(("RP", "R", "P", "R"), name="on_compiled",
+                      coordinates={2: {"prismatic": {"mode": "prescribed", "profile": "sine", "amplitude": 0.2,
+                                                     "frequency": 0.5}}}).validate()
+    counts = rhs_op_counts(spec)
+    assert set(counts) == set(AUTO) and all(isinstance(n, int) and n > 0 for n in counts.values())
+    for f in AUTO:  # the counts are those of the compiled models
+        model = build_on(spec) if f == "gibbs-appell-on" else appell.build(spec, jacobian=True)
+        assert sum(model.ops["rhs"].values()) == counts[f], f
+    model = appell.build(spec, formulation="auto")
+    assert model.formulation == choose_formulation(spec) == min(AUTO, key=counts.get)
+
+
+def test_auto_falls_back_to_the_default_where_the_on_formulation_does_not_cover_the_spec():
+    from appell.models import choose_formulation, rhs_op_counts
+
+    spec = flexible_spec("on_auto_second", stiffening="second-order", tail="none", joint="R", modes=1,
+                         payload=False).validate()
+    counts = rhs_op_counts(spec)
+    assert counts["gibbs-appell-on"] is None and counts["gibbs-appell"] > 0
+    assert choose_formulation(spec) == "gibbs-appell"
+
+
+def test_info_reports_the_rhs_ops_of_both_formulations(tmp_path):
+    import subprocess
+    import sys
+
+    link = ('[[link]]\nname = "{}"\njoint = "R"\nfront_length = 0.3\n'
+            'body = {{ mass = 1.0, com = [0.1, 0.0, 0.0], inertia = [0.02, 0.02, 0.02, 0.0, 0.0, 0.0] }}\n')
+    path = tmp_path / "on_info.toml"
+    path.write_text('name = "on_info"\n' + link.format("a") + link.format("b"))
+    r = subprocess.run([sys.executable, "-m", "appell.cli", "info", str(path), "--formulation", "auto"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    line = next(x for x in r.stdout.splitlines() if x.startswith("rhs ops"))
+    assert "gibbs-appell " in line and "gibbs-appell-on " in line and "builds" in line

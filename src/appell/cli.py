@@ -87,6 +87,11 @@ def cmd_info(args) -> int:
         print(f"joint forces {', '.join(model.joint_force_names)}")
     for c in spec.controllers:
         print(f"controller   {c.coordinate}: {c.law} kp={c.kp:g} ki={c.ki:g} kd={c.kd:g} on the {c.measure}")
+    from .models import AUTO, rhs_op_counts
+
+    counts = rhs_op_counts(spec, progress=_say)
+    print("rhs ops      " + ", ".join(f"{f} {'not covered' if n is None else n}" for f, n in counts.items())
+          + f" (--formulation auto builds {min((f for f in AUTO if counts[f] is not None), key=counts.get)})")
     print("operations   (after CSE)")
     for name, ops in model.ops.items():
         total = sum(ops.values())
@@ -412,7 +417,9 @@ def parser() -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_)
         p.add_argument("spec", help="spec file (TOML), or a URDF (.urdf, read as appell.Spec.from_urdf)")
         p.add_argument("--formulation", default="gibbs-appell",
-                       help="derivation: gibbs-appell (default), newton-euler or gibbs-appell-4x4")
+                       help="derivation: gibbs-appell (default), newton-euler, gibbs-appell-4x4, gibbs-appell-on "
+                            "(O(N) forward dynamics) or auto (of gibbs-appell and gibbs-appell-on the one of fewer "
+                            "rhs operations)")
         p.add_argument("--jobs", type=_positive_int, default=None,
                        help="compiler processes at once when the model is built (default: the cores available)")
         p.add_argument("--base", help="with a URDF: the link the chain starts on (default: the root)")

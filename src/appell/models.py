@@ -145,6 +145,52 @@ def generate_sources(spec, formulation: str = "gibbs-appell", progress=None, cou
                     model_id(spec, formulation, jacobian), progress, count_parts, jacobian)
 
 
+#: what ``formulation="auto"`` chooses between: the one of fewer rhs operations
+AUTO = ("gibbs-appell", "gibbs-appell-on")
+
+
+def _auto_path(spec, writable=False) -> Path:
+    key = hashlib.sha256("\0".join([model_id(spec, AUTO[0]), model_id(spec, AUTO[1])]).encode()).hexdigest()
+    return cache_dir(writable) / "index" / f"{spec.name}-auto-{key[:16]}.json"
+
+
+def rhs_op_counts(spec, progress=None, _sources=None) -> dict:
+    """``{formulation: rhs operations}`` of the formulations ``formulation="auto"`` chooses between
+    (``None`` for one that does not cover the spec), from emitting each (no compilation); stored in the
+    cache by both model ids, so it is computed once per topology and generator."""
+    spec = _as_spec(spec)
+    path = _auto_path(spec)
+    try:
+        return dict(json.loads(path.read_text())["rhs_ops"])
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    counts = {}
+    for formulation in AUTO:
+        try:
+            files, info = generate_sources(spec, formulation, progress)
+        except AppellError as exc:  # a feature the formulation does not cover
+            (progress or (lambda m: None))(f"{formulation}: {exc}")
+            counts[formulation] = None
+            continue
+        counts[formulation] = sum(info["ops"]["rhs"].values())
+        if _sources is not None:
+            _sources[formulation] = files
+    target = _auto_path(spec, writable=True)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = target.with_suffix(f".{os.getpid()}.tmp")
+    tmp.write_text(json.dumps({"rhs_ops": counts}))
+    os.replace(tmp, target)
+    return counts
+
+
+def choose_formulation(spec, progress=None, _sources=None) -> str:
+    """The formulation ``formulation="auto"`` builds: of :data:`AUTO`, the one whose rhs has the fewest
+    operations (the default where the O(N) formulation does not cover the spec, or on a tie)."""
+    counts = rhs_op_counts(spec, progress, _sources)
+    covered = [f for f in AUTO if counts.get(f) is not None]
+    return min(covered, key=lambda f: (counts[f], AUTO.index(f)))
+
+
 def build(spec, formulation: str = "gibbs-appell", *, jacobian: bool = False, progress=None, jobs=None) -> "Model":
     """The compiled model of ``spec`` (an ``appell.Spec``, a TOML path or a dict).
 
@@ -153,12 +199,16 @@ def build(spec, formulation: str = "gibbs-appell", *, jacobian: bool = False, pr
     derivatives in too (they roughly double the C of a flexible model, so they
     are built when first needed: :meth:`Model.jacobian`, :meth:`Model.linearize`,
     ``method="radau5"`` and scipy's implicit methods build them then; a model
-    that has them is used for a build without them too). ``progress`` is an
+    that has them is used for a build without them too). ``formulation="auto"`` builds the one of
+    :data:`AUTO` with the fewer rhs operations (:func:`choose_formulation`). ``progress`` is an
     optional callable receiving one-line status messages (each stage with its
     time, the compile unit by unit); ``jobs`` compiler processes run at once
     (default: the cores available).
     """
     spec = _as_spec(spec)
+    sources = {}
+    if formulation == "auto":
+        formulation = choose_formulation(spec, progress, sources)
     _check_formulation(formulation)
     module = None
     for with_jacobian in (True, False) if not jacobian else (True,):
@@ -167,7 +217,8 @@ def build(spec, formulation: str = "gibbs-appell", *, jacobian: bool = False, pr
             break
     if module is None:
         name, mid = module_name(spec, formulation, jacobian), model_id(spec, formulation, jacobian)
-        module = _derive_and_compile(spec, formulation, name, mid, progress, jobs, jacobian)
+        module = _derive_and_compile(spec, formulation, name, mid, progress, jobs, jacobian,
+                                     None if jacobian else sources.get(formulation))
     return Model(module, spec, formulation, shape_values=_stored_shape_values(module, spec))
 
 
@@ -252,9 +303,10 @@ def _find_built(spec, formulation, jacobian, progress, jobs):
     return module if module is not None else _load_indexed(name, mid, progress, jobs)
 
 
-def _derive_and_compile(spec, formulation, name, mid, progress, jobs, jacobian=False):
+def _derive_and_compile(spec, formulation, name, mid, progress, jobs, jacobian=False, files=None):
     """Derive, emit and compile under a lock keyed by the model id, so processes that build the
-    same new model at once derive it once: the others wait, then load what the first built."""
+    same new model at once derive it once: the others wait, then load what the first built.
+    ``files``: the sources, where they were emitted already (``formulation="auto"``)."""
     say = progress or (lambda message: None)
     index = _index_path(name, mid, writable=True)
     index.parent.mkdir(parents=True, exist_ok=True)
@@ -262,7 +314,8 @@ def _derive_and_compile(spec, formulation, name, mid, progress, jobs, jacobian=F
         module = _load_indexed(name, mid)
         if module is not None:
             return module
-        files, _ = generate_sources(spec, formulation, progress, jacobian=jacobian)
+        if files is None:
+            files, _ = generate_sources(spec, formulation, progress, jacobian=jacobian)
         module = compile_module(name, files, progress=progress, jobs=jobs)
         tmp = index.with_suffix(f".{os.getpid()}.tmp")
         tmp.write_text(json.dumps({"module": name, "directory": str(Path(module.path).parent)}))
