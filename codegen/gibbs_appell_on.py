@@ -150,6 +150,14 @@ class Articulated:
         C = tuple(self.C[k] - zz[3 + i] * ww[3 + j] for k, (i, j) in enumerate(_IDX))
         return Articulated(A, B, C)
 
+    def without_alpha_z(self):
+        """The inertia with row and column ``alpha_z`` zero (after condensing a revolute coordinate
+        about z with no inertia of its own, they are zero exactly)."""
+        A = self.A
+        B = tuple((r[0], r[1], ZERO) for r in self.B)
+        xx, yy, _, xy, _, _ = self.C
+        return Articulated(A, B, (xx, yy, ZERO, xy, ZERO, ZERO))
+
     def named(self, b, hint):
         if self.is_zero:
             return self
@@ -285,7 +293,10 @@ class GibbsAppellON(GibbsAppell):
                 inv = b.let(1 / lq, f"{name}_inv")
                 uq = b.let(Q[name] - pc.n[2], f"{name}_ut")
                 wq = Wrench(scale(inv, zq.f), scale(inv, zq.n)).named(b, f"{name}_w")
-                Ic = Ic.minus_outer(zq, wq).named(b, f"{f.name}_Iq")
+                Ic = Ic.minus_outer(zq, wq)
+                if name not in inertia:  # I e_z - z (e_z.z) / lambda = z (1 - z_nz / lambda) = 0: drop the round-off
+                    Ic = Ic.without_alpha_z()
+                Ic = Ic.named(b, f"{f.name}_Iq")
                 pc = (pc + Wrench(scale(uq, wq.f), scale(uq, wq.n))).named(b, f"{f.name}_pq")
                 qstep = (name, zq, inv, uq)
             steps[i] = (free, S, L, z, ut, winv, qstep)
