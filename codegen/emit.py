@@ -261,11 +261,17 @@ def functions(eom, prefix: str, count_parts: bool = False) -> list[Function]:
     """The emitted functions; with ``count_parts``, instead the mass matrix and the forcing
     apart (emitted in C through ``rhs_terms``), whose op counts a benchmark may want."""
     nq, npr = len(eom.symbols.q), len(eom.symbols.pq)
-    M = eom.mass_matrix
+    if eom.mass_matrix is None:  # the O(N) formulation: rhs_direct, and M and f from the inverse dynamics
+        if count_parts:
+            return []
+        M = [[None] * nq for _ in range(nq)]
+        forcing = [None] * nq
+    else:
+        M, forcing = eom.mass_matrix, eom.forcing
     full = [(f"mass[{i * nq + j}]", M[i][j]) for i in range(nq) for j in range(nq)]
     lower = [(f"work[{i * nq + j}]", M[i][j]) for i in range(nq) for j in range(i + 1)]
-    force = [(f"f[{i}]", e) for i, e in enumerate(eom.forcing)]
-    rhs_force = [(f"xdot[{nq + i}]", e) for i, e in enumerate(eom.forcing)]
+    force = [(f"f[{i}]", e) for i, e in enumerate(forcing)]
+    rhs_force = [(f"xdot[{nq + i}]", e) for i, e in enumerate(forcing)]
     common = "double t, const double *x, const double *pr, const double *p"
     parts = [
         Function(f"{prefix}_mass_matrix", f"{common}, double *mass", full, "mass matrix M, nq x nq row-major"),

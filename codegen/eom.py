@@ -33,8 +33,8 @@ class EquationsOfMotion:
     layout: object
     symbols: object
     defs: dict
-    mass_matrix: list  # nq x nq
-    forcing: list  # nq
+    mass_matrix: list | None  # nq x nq (None: not derived, see accelerations)
+    forcing: list | None  # nq (None: not derived)
     inverse_dynamics: list  # nq + npr
     kinetic_energy: sp.Expr
     potential_energy: sp.Expr
@@ -69,7 +69,8 @@ class EquationsOfMotion:
         Q = {}
         for m in links:
             Q.update(m.generalized_forces())
-        forcing = [u - inertial_bias.get(n, ZERO) + Q.get(n, ZERO) for u, n in zip(symbols.u, layout.q_names)]
+        forcing = None if inertial_bias is None else \
+            [u - inertial_bias.get(n, ZERO) + Q.get(n, ZERO) for u, n in zip(symbols.u, layout.q_names)]
         inverse = [inertial.get(n, ZERO) - Q.get(n, ZERO) for n in layout.effort_names]
         points = [e for oC, oT in origins for e in (*oC, *oT)]
         for i, name in layout.extra_points:  # named points, fixed in the tip frame: o_T + R_T r
@@ -114,6 +115,8 @@ class EquationsOfMotion:
         s = self.symbols
 
         def make(args, outputs):
+            if outputs is None:  # not derived by this formulation (see accelerations)
+                return None
             defs = self.needed_defs(outputs)
             return sp.lambdify(args, outputs, modules="math", cse=lambda exprs: (defs, exprs), dummify=False)
 

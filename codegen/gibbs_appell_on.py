@@ -38,9 +38,10 @@ coordinate has only its rotor inertia (the rotor's gyroscopic coupling is
 neglected, as in the default), so ``q_ddot_motor = Q_motor / J``.
 
 The other outputs (inverse dynamics, energy, points, reactions, frames, the
-Jacobian) are the default formulation's; the C computes the mass matrix and
-the forcing from the inverse dynamics (``M e_j = tau(e_j) - tau(0)``,
-``f = u - tau(0)``), so the O(N^2) mass-matrix expressions are never emitted.
+Jacobian) are the default formulation's; the mass matrix and the forcing are
+not derived (``None``): the C computes them from the inverse dynamics
+(``M e_j = tau(e_j) - tau(0)``, ``f = u - tau(0)``), so neither derivation nor
+emission has an O(N^2) part.
 Not covered: ``stiffening = "second-order"``, whose truncated Gibbs function is
 not the one the link models state (it is applied to M and f after the
 derivation); building it raises.
@@ -195,15 +196,26 @@ class GibbsAppellON(GibbsAppell):
     formulation = "gibbs-appell-on"
 
     def derive(self) -> EquationsOfMotion:
+        """The default's inverse dynamics, reactions, energies and points, and the O(N) forward dynamics;
+        no mass matrix and no forcing (``None``: the C gets them from the inverse dynamics), so the
+        derivation, like the rhs, stays linear in N."""
         check_supported(self.spec)
         t0 = time.perf_counter()
-        eom = super().derive()
-        eom.formulation = self.formulation
-        eom.accelerations, eom.pivots = self.forward_dynamics()
+        vel = self.velocities()
+        tau = self.generalized_forces(vel, self.accelerations(vel, False), False)
+        reactions = [e for W in self.reactions for e in (*W.f, *W.n)]
+        pos = self.positions()
+        T, V = self.energies(vel, pos)
+        eom = EquationsOfMotion.assemble(
+            self.formulation, self.layout, self.s, self.b, self.links, mass_matrix=None,
+            inertial=tau, inertial_bias=None, origins=[(oC, oT) for _, oC, _, oT in pos],
+            collar_rotations=[RC for RC, _, _, _ in pos], tip_rotations=[RT for _, _, RT, _ in pos],
+            kinetic_energy=T, potential_energy=V, reactions=reactions, started=t0)
+        eom.accelerations, eom.pivots = self.forward_dynamics(vel)
         eom.seconds = time.perf_counter() - t0
         return eom
 
-    def forward_dynamics(self):
+    def forward_dynamics(self, vel=None):
         """``q_ddot`` of every free coordinate (layout order) and the pivots of the condensations
         (one per free coordinate, layout order): ``(accelerations, pivots)``."""
         b, s, layout = self.b, self.s, self.layout
@@ -214,7 +226,7 @@ class GibbsAppellON(GibbsAppell):
             for n, e in m.generalized_forces().items():
                 if n in Q:
                     Q[n] += e
-        vel = self.velocities()
+        vel = self.velocities() if vel is None else vel
         acc0 = self.accelerations(vel, True)
         frames, links = self.frames, self.links
         n = len(frames)

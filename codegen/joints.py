@@ -107,18 +107,18 @@ def add_joint_models(eom, spec):
     layout, s = eom.layout, eom.symbols
     q_index = {n: k for k, n in enumerate(layout.q_names)}
     effort_index = {n: k for k, n in enumerate(layout.effort_names)}
-    M = [list(row) for row in eom.mass_matrix]
-    f = list(eom.forcing)
+    M = None if eom.mass_matrix is None else [list(row) for row in eom.mass_matrix]
+    f = None if eom.forcing is None else list(eom.forcing)
     tau = list(eom.inverse_dynamics)
     inertia, forces, outputs, T, V = joint_terms(layout, s, spec)
     for name, J in inertia.items():
-        if name in q_index:
+        if name in q_index and M is not None:
             k = q_index[name]
             M[k][k] += J
         tau[effort_index[name]] += J * s.coordinate[name][2]
     for name, terms in forces.items():
         for force in terms:
-            if name in q_index:
+            if name in q_index and f is not None:
                 f[q_index[name]] += force
             tau[effort_index[name]] -= force
     eom.mass_matrix, eom.forcing, eom.inverse_dynamics = M, f, tau

@@ -238,7 +238,7 @@ def truncate(eom: EquationsOfMotion) -> EquationsOfMotion:
     """``eom`` with its foreshortening terms (marked by :data:`EPSILON`) kept to second order in the
     deformation: mass matrix, forcing, inverse dynamics, reactions and energies are replaced;
     positions, frames and joint forces keep the whole map (``EPSILON = 1``)."""
-    outputs = [*(e for row in eom.mass_matrix for e in row), *eom.forcing, *eom.inverse_dynamics, *eom.reactions,
+    outputs = [*(e for row in eom.mass_matrix or [] for e in row), *(eom.forcing or []), *eom.inverse_dynamics, *eom.reactions,
                eom.kinetic_energy, eom.potential_energy, *eom.points, *eom.frames, *(e for _, e in eom.joint_forces)]
     if not any(EPSILON in sp.sympify(e).free_symbols for e in (*eom.defs.values(), *outputs)):
         return eom

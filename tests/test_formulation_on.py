@@ -5,8 +5,7 @@ The new formulation emits ``q_ddot`` by the articulated recursion of
 Both are lambdified (no compilation) at random states, prescribed motions,
 inputs and physical parameters: the O(N) accelerations must equal
 ``solve(M, f)`` of the default formulation's mass matrix and forcing (derived
-by the unchanged :mod:`appell.codegen.gibbs_appell` code inside the same
-derivation) to 1e-12 relative, or, where ``M`` is ill-conditioned (flexible
+separately by ``derive(spec, "gibbs-appell")``) to 1e-12 relative, or, where ``M`` is ill-conditioned (flexible
 links: stiff, light modes), to the accuracy any solve can reach, ``100 eps
 cond(M)``; and both must be backward stable (residual ``|M a - f|`` at
 round-off). Every pivot of the condensations is positive (``M`` is positive
@@ -41,9 +40,12 @@ def compare_on(spec, seed, draws=3):
     """Largest relative difference of the O(N) accelerations from ``solve(M, f)`` over random draws."""
     from appell.codegen import derive
 
-    eom = derive(spec.validate(), "gibbs-appell-on")
-    assert eom.formulation == "gibbs-appell-on" and eom.accelerations is not None
-    fn = eom.lambdify()
+    spec = spec.validate()
+    eom, default = derive(spec, "gibbs-appell-on"), derive(spec, "gibbs-appell")
+    assert eom.formulation == "gibbs-appell-on" and eom.accelerations is not None and eom.mass_matrix is None
+    assert eom.param_names == default.param_names and eom.layout.q_names == default.layout.q_names
+    fn, ref_fn = eom.lambdify(), default.lambdify()
+    assert fn["mass_matrix"] is None and fn["forcing"] is None
     rng = np.random.default_rng(seed)
     nq = len(eom.layout.q_names)
     worst = (0.0, 0.0, 0.0)
@@ -51,8 +53,8 @@ def compare_on(spec, seed, draws=3):
         p = random_param_vector(rng, spec, eom)
         q, qd, _, pr = random_motion(rng, eom.layout)
         u = list(rng.normal(size=nq))
-        M = np.array(fn["mass_matrix"](q, pr, p), dtype=float).reshape(nq, nq)
-        f = np.array(fn["forcing"](q, qd, pr, p, u), dtype=float)
+        M = np.array(ref_fn["mass_matrix"](q, pr, p), dtype=float).reshape(nq, nq)
+        f = np.array(ref_fn["forcing"](q, qd, pr, p, u), dtype=float)
         a = np.array(fn["accelerations"](q, qd, pr, p, u), dtype=float)
         pivots = np.array(fn["pivots"](q, qd, pr, p, u), dtype=float)
         assert np.all(np.isfinite(a)) and np.all(pivots > 0), (spec.name, a, pivots)
