@@ -251,3 +251,27 @@ def test_info_reports_the_rhs_ops_of_both_formulations(tmp_path):
     assert r.returncode == 0, r.stderr
     line = next(x for x in r.stdout.splitlines() if x.startswith("rhs ops"))
     assert "gibbs-appell " in line and "gibbs-appell-on " in line and "builds" in line
+
+
+def test_the_benchmarks_mjcf_twin_has_the_accelerations_of_pinocchio():
+    """benchmarks.on times mujoco.mj_forward on an MJCF twin of the rigid chains: it must be the same chain."""
+    mujoco = pytest.importorskip("mujoco")
+    pin = pytest.importorskip("pinocchio")
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from benchmarks.chains import pinocchio_model, revolute_chain
+    from benchmarks.on import mjcf
+
+    spec = revolute_chain(5)
+    mm = mujoco.MjModel.from_xml_string(mjcf(spec))
+    md = mujoco.MjData(mm)
+    pm = pinocchio_model(spec)
+    data = pm.createData()
+    rng = np.random.default_rng(2)
+    for _ in range(3):
+        q, qd = rng.uniform(-math.pi, math.pi, 5), rng.uniform(-1, 1, 5)
+        md.qpos[:], md.qvel[:] = q, qd
+        mujoco.mj_forward(mm, md)
+        assert rel_err(md.qacc, pin.aba(pm, data, q, qd, np.zeros(5))) < 1e-10
