@@ -33,8 +33,8 @@ class EquationsOfMotion:
     layout: object
     symbols: object
     defs: dict
-    mass_matrix: list  # nq x nq
-    forcing: list  # nq
+    mass_matrix: list | None  # nq x nq (None: not derived, see accelerations)
+    forcing: list | None  # nq (None: not derived)
     inverse_dynamics: list  # nq + npr
     kinetic_energy: sp.Expr
     potential_energy: sp.Expr
@@ -42,6 +42,11 @@ class EquationsOfMotion:
     joint_forces: list = field(default_factory=list)  # (name, expr): Layout.joint_force_names
     reactions: list = field(default_factory=list)  # 6 per link: force, moment at the collar, collar frame
     frames: list = field(default_factory=list)  # 12 per link: collar origin, then collar rotation (rows), base frame
+    # the O(N) forward dynamics, where a formulation emits it (.gibbs_appell_on): q_ddot of the free
+    # coordinates (with u) and the pivots of its condensations (one per free coordinate, > 0 iff M is
+    # positive definite); None: rhs solves M q_ddot = f
+    accelerations: list | None = None
+    pivots: list | None = None
     seconds: float = 0.0
     notes: dict = field(default_factory=dict)
     # found once per model by needed_defs / symengine_def, shared by every emitted function
@@ -64,7 +69,8 @@ class EquationsOfMotion:
         Q = {}
         for m in links:
             Q.update(m.generalized_forces())
-        forcing = [u - inertial_bias.get(n, ZERO) + Q.get(n, ZERO) for u, n in zip(symbols.u, layout.q_names)]
+        forcing = None if inertial_bias is None else \
+            [u - inertial_bias.get(n, ZERO) + Q.get(n, ZERO) for u, n in zip(symbols.u, layout.q_names)]
         inverse = [inertial.get(n, ZERO) - Q.get(n, ZERO) for n in layout.effort_names]
         points = [e for oC, oT in origins for e in (*oC, *oT)]
         for i, name in layout.extra_points:  # named points, fixed in the tip frame: o_T + R_T r
@@ -102,12 +108,15 @@ class EquationsOfMotion:
         Returns a dict of functions with the argument order of the C interface:
         ``mass_matrix(q, pr, p)``, ``forcing(q, qd, pr, p, u)``,
         ``inverse_dynamics(q, qd, qdd, pr, p)``, ``energy(q, qd, pr, p)``,
-        ``points(q, pr, p)``, ``joint_forces(q, qd, pr, p)``, ``reactions(q, qd, qdd, pr, p)``. The intermediates go in as sympy's ``cse`` hook, so
+        ``points(q, pr, p)``, ``joint_forces(q, qd, pr, p)``, ``reactions(q, qd, qdd, pr, p)`` and, where
+        the formulation has them, ``accelerations(q, qd, pr, p, u)`` and ``pivots(q, qd, pr, p, u)``. The intermediates go in as sympy's ``cse`` hook, so
         nothing is expanded.
         """
         s = self.symbols
 
         def make(args, outputs):
+            if outputs is None:  # not derived by this formulation (see accelerations)
+                return None
             defs = self.needed_defs(outputs)
             return sp.lambdify(args, outputs, modules="math", cse=lambda exprs: (defs, exprs), dummify=False)
 
@@ -119,6 +128,9 @@ class EquationsOfMotion:
             "points": make([s.q, s.pr, s.params], self.points),
             "joint_forces": make([s.q, s.qd, s.pr, s.params], [e for _, e in self.joint_forces]),
             "reactions": make([s.q, s.qd, s.qdd, s.pr, s.params], self.reactions),
+            **({} if self.accelerations is None else
+               {"accelerations": make([s.q, s.qd, s.pr, s.params, s.u], self.accelerations),
+                "pivots": make([s.q, s.qd, s.pr, s.params, s.u], self.pivots)}),
         }
 
     def needed_defs(self, outputs):
