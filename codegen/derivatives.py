@@ -112,7 +112,7 @@ class _Partial:
         raise NotImplementedError(f"no derivative rule for {name}: {e}")
 
 
-def forward_derivatives(eom, outputs, directions, prefix="D"):
+def forward_derivatives(eom, outputs, directions, prefix="D", tangent=None):
     """Derivatives of ``outputs`` (sympy or symengine expressions) with respect to the input
     symbols ``directions``, by the chain rule through the intermediates of ``eom``.
 
@@ -120,11 +120,22 @@ def forward_derivatives(eom, outputs, directions, prefix="D"):
     intermediates the derivatives need (the original ones the outputs use, each followed
     by its derivative intermediates), ``jac[i][j]`` the derivative of output ``i`` along
     direction ``j`` (symengine, in those intermediates).
+
+    With ``tangent`` (one symbol per direction, the inputs of the code: a tangent vector)
+    there is one direction instead, ``sum_k tangent_k d/d directions_k``, and ``jac[i]``
+    has the one entry: the directional derivative (a Jacobian-vector product), as cheap as
+    one column of the Jacobian whatever the number of directions.
     """
     exprs = list(outputs)
     needed = eom.needed_defs(exprs)
     dirs = [se.Symbol(d.name) for d in directions]
-    seed = {d: {j: _ONE} for j, d in enumerate(dirs)}
+    if tangent is None:
+        seed = {d: {j: _ONE} for j, d in enumerate(dirs)}
+    else:
+        if len(tangent) != len(dirs):
+            raise ValueError(f"{len(tangent)} tangent symbols for {len(dirs)} directions")
+        seed = {d: {0: se.Symbol(v.name)} for d, v in zip(dirs, tangent)}
+    ndir = len(dirs) if tangent is None else 1
     taken = {sym.name for sym in eom.defs}
     D: dict = {}  # intermediate (symengine symbol) -> {direction: symbol of its derivative}
     defs = []
@@ -176,7 +187,7 @@ def forward_derivatives(eom, outputs, directions, prefix="D"):
     jac = []
     for e in exprs:
         g = grad(to_symengine(e))
-        jac.append([g.get(j, _ZERO) for j in range(len(dirs))])
+        jac.append([g.get(j, _ZERO) for j in range(ndir)])
     return defs, jac
 
 

@@ -401,15 +401,107 @@ def jacobian_functions(eom, prefix: str, names: dict, part_ops: int | None = Non
     return out
 
 
+_SENSITIVITY_FUNCTIONS = """
+/* The tangent of the free coordinates' inverse dynamics at fixed qdd: dtau (nq) along dx (2 nq, over x) and
+ * dp (${ns}, over the parameters it was built for: ${sens_names}), by the chain rule through the recursion. */
+void ${prefix}_id_tangent(double t, const double *x, const double *qdd, const double *pr, const double *p,
+                          const double *dx, const double *dp, double *dtau)
+{
+    (void)t; (void)x; (void)qdd; (void)pr; (void)p; (void)dx; (void)dp; (void)dtau;
+${id_body}
+}
+
+/* The tangent of ${prefix}_points along dx (over x; only q enters) and dp (${ns}). */
+void ${prefix}_points_tangent(double t, const double *x, const double *pr, const double *p, const double *dx,
+                              const double *dp, double *dpoints)
+{
+    (void)t; (void)x; (void)pr; (void)p; (void)dx; (void)dp; (void)dpoints;
+${points_body}
+}
+
+/* xdot of rhs and, for ncol tangents (rows of dx: ncol x 2 nq, dp: ncol x ${ns}, du: ncol x nq or NULL for
+ * none), the tangents of xdot in dxdot (ncol x 2 nq): M d qdd = du - d tau(at the current qdd), one Cholesky
+ * factor for all of them. A column of d xdot / d p is the tangent along dx = 0, du = 0 and dp a unit vector;
+ * the forward sensitivities S' = (d f / d x) S + d f / d p are the tangents along dx = S. Returns 0, or k > 0
+ * if M is not positive definite at pivot k. */
+int ${prefix}_sensitivity(double t, const double *x, const double *pr, const double *p, const double *u, int ncol,
+                          const double *dx, const double *dp, const double *du, double *xdot, double *dxdot)
+{
+    enum { NQ = ${PREFIX}_NQ, NX = 2 * ${PREFIX}_NQ, NS = ${ns} };
+    double work[NQ > 0 ? NQ * NQ : 1], b[NQ > 0 ? NQ : 1];
+    for (int i = 0; i < NQ; ++i) xdot[i] = x[NQ + i];
+    ${prefix}_rhs_terms(t, x, pr, p, u, work, xdot);
+    int rc = ${prefix}_cholesky(NQ, work);
+    if (rc) return rc;
+    ${prefix}_cholesky_apply(NQ, work, xdot + NQ);
+    for (int c = 0; c < ncol; ++c) {
+        const double *dxc = dx + (long)c * NX;
+        double *o = dxdot + (long)c * NX;
+        ${prefix}_id_tangent(t, x, xdot + NQ, pr, p, dxc, NS ? dp + (long)c * NS : dp, b);
+        for (int i = 0; i < NQ; ++i) {
+            o[i] = dxc[NQ + i];
+            b[i] = (du ? du[(long)c * NQ + i] : 0.0) - b[i];
+        }
+        ${prefix}_cholesky_apply(NQ, work, b);
+        for (int i = 0; i < NQ; ++i) o[NQ + i] = b[i];
+    }
+    return 0;
+}
+"""
+
+_SENSITIVITY_PROTOTYPES = """/* Parameter derivatives, for the parameters ${sens_names} (dp: ${ns} values over them). */
+void ${prefix}_id_tangent(double t, const double *x, const double *qdd, const double *pr, const double *p,
+                          const double *dx, const double *dp, double *dtau);
+void ${prefix}_points_tangent(double t, const double *x, const double *pr, const double *p, const double *dx,
+                              const double *dp, double *dpoints);
+int ${prefix}_sensitivity(double t, const double *x, const double *pr, const double *p, const double *u, int ncol,
+                          const double *dx, const double *dp, const double *du, double *xdot, double *dxdot);
+"""
+
+
+def sensitivity_functions(eom, prefix: str, names: dict, parameters, part_ops: int | None = None):
+    """``[(Function, EmittedFunction)]`` of ``<prefix>_id_tangent`` and ``<prefix>_points_tangent``: the
+    directional derivatives (one forward pass, :func:`~appell.codegen.derivatives.forward_derivatives`
+    with a tangent) of the free coordinates' inverse dynamics along ``(dx, dp)`` and of the points along
+    ``(dx[:nq], dp)``, ``dp`` over the runtime parameters named in ``parameters`` (in that order).
+    ``names`` gets the C spellings of the tangent symbols."""
+    from .derivatives import forward_derivatives
+
+    s = eom.symbols
+    nq = len(s.q)
+    index = {n: k for k, n in enumerate(eom.param_names)}
+    chosen = [s.params[index[n]] for n in parameters]
+    tx = [sp.Symbol(f"_tx{k}") for k in range(2 * nq)]
+    tp = [sp.Symbol(f"_tp{k}") for k in range(len(chosen))]
+    names = dict(names, **{v.name: f"dx[{k}]" for k, v in enumerate(tx)},
+                 **{v.name: f"dp[{k}]" for k, v in enumerate(tp)})
+    out = []
+    for fname, args, outputs, directions, tangent, doc in [
+        ("id_tangent", "double t, const double *x, const double *qdd, const double *pr, const double *p, "
+         "const double *dx, const double *dp, double *dtau", eom.inverse_dynamics[:nq],
+         list(s.q) + list(s.qd) + chosen, tx + tp, "d tau along (dx, dp) at fixed qdd"),
+        ("points_tangent", "double t, const double *x, const double *pr, const double *p, const double *dx, "
+         "const double *dp, double *dpoints", eom.points, list(s.q) + chosen, tx[:nq] + tp,
+         "d points along (dx, dp)"),
+    ]:
+        defs, jac = forward_derivatives(eom, outputs, directions, prefix="T", tangent=tangent)
+        target = "dtau" if fname == "id_tangent" else "dpoints"
+        fn = Function(f"{prefix}_{fname}", args, [(f"{target}[{i}]", None) for i in range(len(outputs))], doc)
+        out.append((fn, emit_converted(fn, defs, [row[0] for row in jac], names, part_ops)))
+    return out
+
+
 def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None = None,
-         jacobian: bool = False) -> tuple[dict, dict]:
+         jacobian: bool = False, parameters=None) -> tuple[dict, dict]:
     """C source and header of ``eom``, and the translation units of its long functions' parts;
     returns ``(files, info)``.
 
     ``count_parts`` also counts the operations of the mass matrix and of the forcing
     alone (each with its own CSE; costs extra emission time, changes no file).
     ``part_ops`` overrides :data:`PART_OPS` (for measurements; 0 never cuts a function).
-    ``jacobian`` adds the analytic derivatives (``id_jacobian`` and ``jacobian``).
+    ``jacobian`` adds the analytic derivatives (``id_jacobian`` and ``jacobian``); ``parameters``
+    (runtime parameter names, with ``jacobian``; ``[]`` for none, then along the state only) adds the
+    derivatives along them (``id_tangent``, ``points_tangent``, ``sensitivity``).
     """
     import appell
 
@@ -421,6 +513,16 @@ def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None 
         for jfn, jem in jacobian_functions(eom, prefix, names, part_ops):
             fns.append(jfn)
             emitted.append(jem)
+    if parameters is not None:
+        parameters = list(parameters)
+        if not jacobian:
+            raise ValueError("parameter derivatives need jacobian=True")
+        unknown = [n for n in parameters if n not in eom.param_names]
+        if unknown:
+            raise ValueError(f"unknown parameters {unknown}")
+        for sfn, sem in sensitivity_functions(eom, prefix, names, parameters, part_ops):
+            fns.append(sfn)
+            emitted.append(sem)
     parts = [emit_function(eom, fn, names, part_ops) for fn in functions(eom, prefix, True)] \
         if count_parts else []
     lay = eom.layout
@@ -478,10 +580,17 @@ def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None 
         "ops": header_ops,
         "units": len(units) + 1,
     }
+    if parameters is not None:
+        metadata["sensitivity_params"] = parameters
     body = {f"body_{e.name[len(prefix) + 1:]}": e.body for e in emitted}
     jac_bodies = dict(body=body.pop("body_id_jacobian", None), points_body=body.pop("body_points_jacobian", None))
+    sens_subs = dict(ns=len(parameters or ()), sens_names=", ".join(parameters or ()) or "none", id_body=body.pop("body_id_tangent", None),
+                     points_body=body.pop("body_points_tangent", None))
+    jacobian_text = string.Template(_JACOBIAN_FUNCTIONS).substitute(subs, **jac_bodies) if jacobian else ""
+    if parameters is not None:
+        jacobian_text += string.Template(_SENSITIVITY_FUNCTIONS).substitute(subs, **sens_subs)
     jacobian_subs = dict(
-        jacobian_functions=string.Template(_JACOBIAN_FUNCTIONS).substitute(subs, **jac_bodies) if jacobian else "",
+        jacobian_functions=jacobian_text,
         jacobian_entries=(f"{prefix}_id_jacobian,\n    {prefix}_jacobian,\n    {prefix}_points_jacobian,"
                           if jacobian else "NULL,\n    NULL,\n    NULL,"),
     )
@@ -490,8 +599,10 @@ def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None 
                   for e, fn in zip(emitted, fns) for k in range(len(e.parts))]
     prelude = "\n" + _PART_MACROS + "\n\n/* the parts of the long functions, in " + ", ".join(units) + " */\n" \
         + "\n".join(prototypes) + "\n" if prototypes else ""
-    header = _template("model.h.tmpl").substitute(
-        subs, jacobian_prototypes=string.Template(_JACOBIAN_PROTOTYPES).substitute(subs) if jacobian else "")
+    prototypes_text = string.Template(_JACOBIAN_PROTOTYPES).substitute(subs) if jacobian else ""
+    if parameters is not None:
+        prototypes_text += string.Template(_SENSITIVITY_PROTOTYPES).substitute(subs, **sens_subs)
+    header = _template("model.h.tmpl").substitute(subs, jacobian_prototypes=prototypes_text)
     source = _template("model.c.tmpl").substitute(subs, **body, **jacobian_subs,
                                                   names_array=_c_strings(eom.param_names),
                                                   metadata=_c_literal(json.dumps(metadata, sort_keys=True)),

@@ -27,9 +27,10 @@ def derive(spec, formulation: str = "gibbs-appell"):
     return add_joint_models(module.derive(spec.validate()), spec)
 
 
-def generate(spec, formulation, module_name, model_id, progress=None, count_parts=False, jacobian=False):
+def generate(spec, formulation, module_name, model_id, progress=None, count_parts=False, jacobian=False,
+             parameters=None):
     """``(files, info)``: the sources of ``module_name`` and the timings and op counts; ``jacobian``
-    adds the analytic derivatives."""
+    adds the analytic derivatives, ``parameters`` (runtime parameter names) the derivatives along them."""
     say = progress or (lambda msg: None)
     t0 = time.perf_counter()
     say(f"deriving {spec.name} ({formulation}, {len(spec.links)} links) ...")
@@ -38,7 +39,13 @@ def generate(spec, formulation, module_name, model_id, progress=None, count_part
     t1 = time.perf_counter()
     say(f"derived in {t1 - t0:.2f} s ({len(eom.defs)} intermediates); emitting C"
         + (" with the Jacobian ..." if jacobian else " ..."))
-    files, info = emit(eom, module_name, count_parts, jacobian=jacobian)
+    unknown = [n for n in parameters or () if n not in eom.param_names]
+    if unknown:
+        from appell.errors import NameNotFound
+
+        raise NameNotFound(f"parameters: {unknown} are not runtime parameters of {spec.name!r} (its shape "
+                           f"integrals are {[n for n in eom.param_names if '[' in n][:4]} ...)")
+    files, info = emit(eom, module_name, count_parts, jacobian=jacobian, parameters=parameters)
     t2 = time.perf_counter()
     say(f"emitted in {t2 - t1:.2f} s ({info['units']} C files, rhs {sum(info['ops']['rhs'].values())} ops)")
     info.update(derive_seconds=t1 - t0, emit_seconds=t2 - t1, eom=eom)

@@ -37,6 +37,8 @@ ctypedef void (*inv_fn)(double, const double *, const double *, const double *, 
 ctypedef void (*mass_fn)(double, const double *, const double *, const double *, double *) noexcept nogil
 ctypedef int (*jac_fn)(double, const double *, const double *, const double *, const double *, const double *,
                        double *, double *) noexcept nogil
+ctypedef int (*sens_fn)(double, const double *, const double *, const double *, const double *, int,
+                        const double *, const double *, const double *, double *, double *) noexcept nogil
 
 cdef extern from "appell_runtime.h" nogil:
     ctypedef int (*appell_deriv_fn)(void *ctx, double t, const double *s, double *s_dot) noexcept nogil
@@ -121,6 +123,14 @@ cdef int _sys_jac(void *ctx, double t, const double *s, double *J) noexcept nogi
     return (<Drive>ctx)._jacobian_c(t, s, J)
 
 
+cdef int _sys_sens_deriv(void *ctx, double t, const double *s, double *o) noexcept nogil:
+    return (<Drive>ctx)._sens_deriv_c(t, <double *>s, o)
+
+
+cdef int _sys_sens_jac(void *ctx, double t, const double *s, double *J) noexcept nogil:
+    return (<Drive>ctx)._sens_jacobian_c(t, s, J)
+
+
 cdef int _sys_report(void *ctx, double t, const double *s) noexcept nogil:
     return (<Drive>ctx)._report(t)
 
@@ -136,6 +146,10 @@ cdef class Drive:
     cdef mass_fn mass
     cdef inv_fn idj  # NULL without the analytic Jacobian
     cdef jac_fn jac
+    cdef sens_fn sens  # NULL without parameter derivatives
+    cdef readonly int ns  # forward sensitivities integrated with the state (0: none)
+    cdef int nsp
+    cdef double[::1] sdp, sjx
     cdef double[::1] dudx, dudz, jx, minv, gid, mr
     cdef readonly long njev  # Jacobian evaluations so far
     cdef public object partial  # (t, s) computed before a C integrator failed
@@ -178,6 +192,11 @@ cdef class Drive:
         if "jacobian" in capsules:
             self.idj = <inv_fn>PyCapsule_GetPointer(capsules["id_jacobian"], b"appell.id_jacobian")
             self.jac = <jac_fn>PyCapsule_GetPointer(capsules["jacobian"], b"appell.jacobian")
+        if "sensitivity" in capsules:
+            self.sens = <sens_fn>PyCapsule_GetPointer(capsules["sensitivity"], b"appell.sensitivity")
+        self.ns, self.nsp = 0, 0
+        self.sdp = np.zeros(1)
+        self.sjx = np.zeros(1)
         self.nq, self.npr = nq, npr
         self.p = np.ascontiguousarray(p, dtype=float)
         self.pr = np.zeros(3 * npr + 1)
@@ -524,6 +543,65 @@ cdef class Drive:
                 J[(nx + self.zslot[k]) * n + self.measure[k]] = -1.0
         return 0
 
+    def set_sensitivities(self, seeds):
+        """Integrate ``ns`` forward sensitivities with the state from now on: ``seeds`` (ns x n_built) are
+        the directions in the model's built parameters (rows of zeros for sensitivities to the initial
+        state); the integrators then step ``[x, S]`` with ``S`` (ns rows of 2 nq) and
+        ``S' = (d f / d x) S + (d f / d p) seed``. ``None`` turns them off."""
+        if seeds is None:
+            self.ns, self.nsp = 0, 0
+            return
+        if self.sens == NULL:
+            raise AttributeError("this drive's model library has no parameter derivatives; call "
+                                 "model.build_sensitivities([...]) and make the drive again")
+        if self.nc:
+            raise ValueError("forward sensitivities are integrated open loop (prescribed motions and input "
+                             "profiles); this drive has controllers: pass controllers=[]")
+        a = np.ascontiguousarray(seeds, dtype=float)
+        if a.ndim != 2:
+            raise ValueError(f"seeds: expected a 2-d array, got shape {a.shape}")
+        self.sdp = np.append(a.ravel(), 0.0)
+        self.ns, self.nsp = a.shape[0], a.shape[1]
+        self.sjx = np.zeros(4 * self.nq * self.nq + 1)
+
+    cdef int _sens_deriv_c(self, double t, double *s, double *o) noexcept nogil:
+        """``o = d/dt [x, S]``: the rhs and the variational equations, one factorisation of M."""
+        cdef int nq = self.nq, k, rc
+        cdef double big = 0.0
+        rc = self._inputs_c(t, s, s + 2 * nq)
+        if rc:
+            return rc
+        rc = self.sens(t, s, &self.pr[0], &self.p[0], &self.u[0], self.ns, s + 2 * nq, &self.sdp[0], NULL, o,
+                       o + 2 * nq)
+        self.nfev += 1
+        if self.max_nfev and self.nfev > self.max_nfev:
+            return self._fail(E_MAXFEV, 0, t, <double>self.nfev)
+        if rc:
+            for k in range(2 * nq):
+                if not isfinite(s[k]):
+                    return self._fail(E_STATE, k, t, s[k])
+                big = max(big, fabs(s[k]))
+            if self._limits_c(t, s):
+                return E_LEFT
+            return self._fail(E_SINGULAR_FIRST if self.nfev == 1 else E_NOT_PD, rc, t, big)
+        return 0
+
+    cdef int _sens_jacobian_c(self, double t, const double *s, double *J) noexcept nogil:
+        """The Newton matrix of ``[x, S]`` for radau5: ``d f / d x`` on every diagonal block (the
+        simultaneous corrector with the block-diagonal approximation CVODES uses: the coupling
+        ``d/dx ((d f / d x) S)`` is left out of the iteration matrix, not of the equations)."""
+        cdef int nx = 2 * self.nq, n = (1 + self.ns) * 2 * self.nq, b, i, j, rc
+        rc = self._jacobian_c(t, s, &self.sjx[0])
+        if rc:
+            return rc
+        for i in range(n * n):
+            J[i] = 0.0
+        for b in range(self.ns + 1):
+            for i in range(nx):
+                for j in range(nx):
+                    J[(b * nx + i) * n + b * nx + j] = self.sjx[i * nx + j]
+        return 0
+
     def jacobian(self, double t, s):
         """``d/ds`` of :meth:`__call__` at ``(t, s)``: an (n, n) array (see ``_jacobian``)."""
         cdef Py_ssize_t n = 2 * self.nq + self.nz
@@ -575,8 +653,8 @@ cdef class Drive:
     cdef appell_system _system(self) noexcept:
         """This drive as a system of the C integrators (appell_runtime.c)."""
         cdef appell_system sys
-        sys.n = 2 * self.nq + self.nz
-        sys.deriv = _sys_deriv
+        sys.n = 2 * self.nq + self.nz + self.ns * 2 * self.nq
+        sys.deriv = _sys_sens_deriv if self.ns else _sys_deriv
         sys.check = _sys_check
         sys.report = _sys_report
         sys.ctx = <void *>self
@@ -611,7 +689,7 @@ cdef class Drive:
         ``t1``, in C (``appell_rk4``, without the GIL unless a profile is a Python function). Returns
         ``(t, s)``: at every step, or at ``t_eval`` (ascending, within ``[t0, t1]``) by cubic Hermite
         interpolation of the steps. ``nfev`` counts the calls."""
-        cdef Py_ssize_t n = 2 * self.nq + self.nz
+        cdef Py_ssize_t n = 2 * self.nq + self.nz + self.ns * 2 * self.nq
         cdef long nsteps = max(<long>ceil((t1 - t0) / dt - 1e-9), 1)
         cdef int rc
         cdef appell_counts c
@@ -643,7 +721,7 @@ cdef class Drive:
         without the GIL unless a profile is a Python function): the algorithm of scipy's ``RK45`` (same
         tableau, error norm, step control and first step), so the two agree to round-off. Returns
         ``(t_eval, s, stats)`` with ``steps`` and ``rejected`` in ``stats``."""
-        cdef Py_ssize_t n = 2 * self.nq + self.nz
+        cdef Py_ssize_t n = 2 * self.nq + self.nz + self.ns * 2 * self.nq
         cdef int rc
         cdef appell_counts c
         cdef appell_system sys = self._system()
@@ -672,8 +750,9 @@ cdef class Drive:
         & Wanner, Sec. IV.8: simplified Newton on the eigen-decomposed collocation system, a real and a
         complex LU, the same error estimate, step control, Jacobian reuse and cubic dense output), so the
         two agree to round-off when scipy is given the same Jacobian. Returns ``(t_eval, s, stats)`` with
-        ``steps``, ``rejected``, ``njev``, ``nlu``."""
-        cdef Py_ssize_t n = 2 * self.nq + self.nz
+        ``steps``, ``rejected``, ``njev``, ``nlu``. With sensitivities (:meth:`set_sensitivities`)
+        ``s`` is ``[x, S]`` and the Newton matrix is block diagonal (:meth:`_sens_jacobian_c`)."""
+        cdef Py_ssize_t n = 2 * self.nq + self.nz + self.ns * 2 * self.nq
         cdef int rc
         cdef appell_counts c
         cdef appell_implicit_counts ic
@@ -693,7 +772,7 @@ cdef class Drive:
         cdef const double *pte = &te[0] if te.shape[0] else &dummy
         self._start("radau5", progress, progress_every)
         with nogil:
-            rc = appell_radau5(&sys, _sys_jac, t0, t1, &y[0], rtol, &at[0], pte, te.shape[0], max_step, first_step,
+            rc = appell_radau5(&sys, _sys_sens_jac if self.ns else _sys_jac, t0, t1, &y[0], rtol, &at[0], pte, te.shape[0], max_step, first_step,
                                max_steps, &work[0], &cwork[0], &iwork[0], &out[0, 0], &c, &ic)
         stats = {"steps": c.steps, "rejected": c.rejected, "njev": ic.njev, "nlu": ic.nlu}
         t, x = self._finish(self._counted(rc, &c), te, result[: te.shape[0]], c.outputs)

@@ -23,6 +23,10 @@ ctypedef int (*rhs_fn)(double, const double *, const double *, const double *, c
                        double *) noexcept nogil
 ctypedef int (*jac_fn)(double, const double *, const double *, const double *, const double *, const double *,
                        double *, double *) noexcept nogil
+ctypedef int (*sens_fn)(double, const double *, const double *, const double *, const double *, int,
+                        const double *, const double *, const double *, double *, double *) noexcept nogil
+ctypedef void (*ptan_fn)(double, const double *, const double *, const double *, const double *, const double *,
+                         double *) noexcept nogil
 
 cdef extern from *:
     """
@@ -99,6 +103,8 @@ cdef class Compiled:
     cdef const double *ppr0
     cdef const double *pp0
     cdef const double *pu0
+    cdef void *sens
+    cdef void *ptan
 
     def __init__(self, str path, str name):
         cdef bytes bpath = path.encode()
@@ -116,6 +122,13 @@ cdef class Compiled:
         self.NPOINTS, self.NDEFLECTIONS = self.m.npoints, self.m.ndeflections
         self.NEFFORT, self.NJOINT, self.NLINKS = self.m.neffort, self.m.njoint, self.m.nlinks
         self.metadata = json.loads((<bytes>self.m.metadata).decode())
+        # the parameter derivatives are exported by name (not in the table: its layout stays ABI 3)
+        self.sens = self.ptan = NULL
+        if "sensitivity_params" in self.metadata:
+            self.sens = dlsym(self.handle, (name + "_sensitivity").encode())
+            self.ptan = dlsym(self.handle, (name + "_points_tangent").encode())
+            if self.sens == NULL or self.ptan == NULL:
+                raise ImportError(f"{path} names parameter derivatives but does not export them; rebuild it")
         import numpy as np
         self.set_defaults(np.zeros(3 * self.NPR), np.zeros(self.NP), np.zeros(self.NQ))
 
@@ -143,6 +156,13 @@ cdef class Compiled:
     @property
     def HAS_JACOBIAN(self):
         return self.m.jacobian != NULL and self.m.id_jacobian != NULL and self.m.points_jacobian != NULL
+
+    @property
+    def SENSITIVITY_PARAMS(self):
+        """The runtime parameters the library differentiates along (``build(..., parameters=...)``), or
+        None without parameter derivatives."""
+        sp = self.metadata.get("sensitivity_params")
+        return None if sp is None else tuple(sp)
 
     def __repr__(self):
         return f"<appell._model.Compiled {self.name} from {self.path}>"
@@ -286,6 +306,53 @@ cdef class Compiled:
             raise FloatingPointError(f"mass matrix is not positive definite (pivot {rc}) at t={t}")
         return (out, mi) if minv else out
 
+    cdef int _need_sensitivity(self) except -1:
+        if self.sens == NULL:
+            raise AttributeError(f"{self.path} was built without parameter derivatives "
+                                 "(appell.build(spec, parameters=[...]) builds them)")
+        return 0
+
+    def sensitivity(self, double t, x, pr, p, u, dx, dp, du=None):
+        """``(xdot, dxdot)``: :meth:`rhs` and its tangents along the rows of ``dx`` (ncol x 2 nq), ``dp``
+        (ncol x len(SENSITIVITY_PARAMS)) and ``du`` (ncol x nq, or None: zero), one row of ``dxdot``
+        (ncol x 2 nq) each."""
+        self._need_sensitivity()
+        cdef Py_ssize_t nq = self.NQ, ns = len(self.SENSITIVITY_PARAMS)
+        cdef const double *px = _in(x, 2 * nq, "x")
+        cdef cnp.ndarray ddx = cnp.PyArray_FROMANY(dx, cnp.NPY_DOUBLE, 2, 2, cnp.NPY_ARRAY_C_CONTIGUOUS)
+        cdef Py_ssize_t ncol = cnp.PyArray_DIM(ddx, 0)
+        if cnp.PyArray_DIM(ddx, 1) != 2 * nq:
+            raise ValueError(f"dx: expected shape (ncol, {2 * nq}), got {np_shape(ddx)}")
+        cdef cnp.ndarray ddp = cnp.PyArray_FROMANY(dp, cnp.NPY_DOUBLE, 2, 2, cnp.NPY_ARRAY_C_CONTIGUOUS)
+        if cnp.PyArray_DIM(ddp, 0) != ncol or cnp.PyArray_DIM(ddp, 1) != ns:
+            raise ValueError(f"dp: expected shape ({ncol}, {ns}), got {np_shape(ddp)}")
+        cdef const double *pdu = NULL
+        cdef cnp.ndarray ddu
+        if du is not None:
+            ddu = cnp.PyArray_FROMANY(du, cnp.NPY_DOUBLE, 2, 2, cnp.NPY_ARRAY_C_CONTIGUOUS)
+            if cnp.PyArray_DIM(ddu, 0) != ncol or cnp.PyArray_DIM(ddu, 1) != nq:
+                raise ValueError(f"du: expected shape ({ncol}, {nq}), got {np_shape(ddu)}")
+            pdu = _data(ddu)
+        cdef cnp.ndarray xdot = _out(2 * nq)
+        cdef cnp.ndarray out = _out(ncol, 2 * nq)
+        cdef int rc = (<sens_fn>self.sens)(t, px, self._pr_of(pr), self._p_of(p), self._u_of(u), <int>ncol,
+                                           _data(ddx), _data(ddp), pdu, _data(xdot), _data(out))
+        if rc:
+            raise FloatingPointError(f"mass matrix is not positive definite (pivot {rc}) at t={t}")
+        return xdot, out
+
+    def points_tangent(self, double t, x, pr, p, dx, dp):
+        """The tangent of :meth:`points` along ``dx`` (2 nq; only q enters) and ``dp``
+        (len(SENSITIVITY_PARAMS))."""
+        self._need_sensitivity()
+        cdef Py_ssize_t ns = len(self.SENSITIVITY_PARAMS)
+        cdef const double *px = _in(x, 2 * self.NQ, "x")
+        cdef const double *pdx = _in(dx, 2 * self.NQ, "dx")
+        cdef const double *pdp = _in(dp, ns, "dp")
+        cdef cnp.ndarray out = _out(3 * self.NPOINTS + self.NDEFLECTIONS)
+        (<ptan_fn>self.ptan)(t, px, self._pr_of(pr), self._p_of(p), pdx, pdp, _data(out))
+        return out
+
     def capsules(self):
         """The C rhs, inverse dynamics, mass matrix and (where built) Jacobians as PyCapsules, for
         appell's closed-loop drive."""
@@ -298,6 +365,8 @@ cdef class Compiled:
         if self.HAS_JACOBIAN:
             caps["id_jacobian"] = PyCapsule_New(self.m.id_jacobian, b"appell.id_jacobian", NULL)
             caps["jacobian"] = PyCapsule_New(self.m.jacobian, b"appell.jacobian", NULL)
+        if self.sens != NULL:
+            caps["sensitivity"] = PyCapsule_New(self.sens, b"appell.sensitivity", NULL)
         return caps
 
 

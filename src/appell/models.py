@@ -15,6 +15,7 @@ import hashlib
 import importlib.util
 import json
 import os
+import re
 import sys
 import threading
 from pathlib import Path
@@ -82,19 +83,61 @@ def _check_formulation(formulation: str) -> str:
     return formulation
 
 
-def module_name(spec, formulation: str = "gibbs-appell", jacobian: bool = False) -> str:
+def _parameters_tag(parameters) -> str:
+    """A short tag of the parameter derivatives' names (part of the library's name)."""
+    return hashlib.sha256(("\0".join(parameters) + "\1").encode()).hexdigest()[:8]
+
+
+def module_name(spec, formulation: str = "gibbs-appell", jacobian: bool = False, parameters=None) -> str:
     """Name of the compiled library: spec name, formulation (``j`` appended with the analytic
-    Jacobian) and topology hash."""
-    tag = FORMULATIONS[_check_formulation(formulation)] + ("j" if jacobian else "")
+    Jacobian, ``s<hash>`` with the derivatives along ``parameters``) and topology hash."""
+    tag = FORMULATIONS[_check_formulation(formulation)] + ("j" if jacobian or parameters is not None else "")
+    if parameters is not None:
+        tag += "s" + _parameters_tag(parameters)
     return f"{spec.name}_{tag}_{Layout(spec).topology_hash()[:10]}"
 
 
-def model_id(spec, formulation: str = "gibbs-appell", jacobian: bool = False) -> str:
-    """What decides the generated code: topology, formulation, derivatives or not, generator source,
-    appell version."""
+def model_id(spec, formulation: str = "gibbs-appell", jacobian: bool = False, parameters=None) -> str:
+    """What decides the generated code: topology, formulation, derivatives or not (and along which
+    parameters), generator source, appell version."""
     topo = json.dumps(Layout(spec).topology(), sort_keys=True, separators=(",", ":"))
-    parts = [topo, formulation, codegen_fingerprint(), __version__] + (["jacobian"] if jacobian else [])
+    parts = [topo, formulation, codegen_fingerprint(), __version__] + \
+        (["jacobian"] if jacobian or parameters is not None else [])
+    if parameters is not None:
+        parts.append("parameters:" + "\0".join(parameters))
     return hashlib.sha256("\0".join(parts).encode()).hexdigest()
+
+
+_ROTATION_ENTRY = re.compile(r"\.offset_R[123][123]$")
+
+
+def check_parameters(spec, parameters) -> tuple:
+    """The names of ``parameters`` (runtime parameters of ``spec`` to differentiate along), checked
+    and in a canonical order (sorted, no repeats), or None for no parameter derivatives (``[]``:
+    the derivatives along the state alone, for sensitivities to the initial state): a name that is
+    no runtime parameter of the spec is an error naming it. The shape integrals
+    (``"<link>.front.int[...]"``) are runtime parameters too; the derivation checks those names."""
+    if parameters is None:
+        return None
+    if isinstance(parameters, str):
+        parameters = [parameters]
+    names = list(parameters)
+    for n in names:
+        if not isinstance(n, str):
+            raise SpecError(f"parameters: expected parameter names (str), got {type(n).__name__} {n!r}")
+    rotation = sorted(n for n in set(names) if _ROTATION_ENTRY.search(n))
+    if rotation:
+        raise SpecError(f"parameters: {rotation} cannot be differentiated: they are entries of a collar offset's "
+                        "rotation matrix, and the nine entries of a rotation are not free parameters (changing one "
+                        "alone leaves SO(3), where the equations use the rotation's orthogonality); give the "
+                        "derivative along a rotation as a combination of entries yourself, or vary the offset's "
+                        "rpy in the spec")
+    known = set(Layout(spec).param_names)
+    unknown = sorted(n for n in set(names) if n not in known and not is_shape_param(n))
+    if unknown:
+        raise NameNotFound(f"parameters: {unknown} are not runtime parameters of {spec.name!r}; the model's "
+                           "parameters are model.param_names (e.g. 'arm.youngs_modulus', 'arm.payload_mass')")
+    return tuple(sorted(set(names)))
 
 
 def _as_spec(spec):
@@ -132,20 +175,25 @@ def _load_indexed(name: str, mid: str, progress=None, jobs=None):
     return module if getattr(module, "MODEL_ID", None) == mid else None
 
 
-def generate_sources(spec, formulation: str = "gibbs-appell", progress=None, count_parts=False, jacobian=False):
+def generate_sources(spec, formulation: str = "gibbs-appell", progress=None, count_parts=False, jacobian=False,
+                     parameters=None):
     """Derive and emit a spec: ``(files, info)`` with the C sources and header.
 
     ``count_parts`` adds the op counts of the mass matrix and the forcing alone to
     ``info["ops"]`` (they are emitted together, in ``rhs_terms``); ``jacobian`` adds
-    the analytic derivatives (``id_jacobian``, ``jacobian``).
+    the analytic derivatives (``id_jacobian``, ``jacobian``), ``parameters`` (names) the derivatives
+    along those runtime parameters (``id_tangent``, ``points_tangent``, ``sensitivity``; with the Jacobian).
     """
     from appell.codegen.generate import generate  # sympy is imported here, and only here
 
-    return generate(spec, formulation, module_name(spec, formulation, jacobian),
-                    model_id(spec, formulation, jacobian), progress, count_parts, jacobian)
+    parameters = check_parameters(spec, parameters)
+    jacobian = jacobian or parameters is not None
+    return generate(spec, formulation, module_name(spec, formulation, jacobian, parameters),
+                    model_id(spec, formulation, jacobian, parameters), progress, count_parts, jacobian, parameters)
 
 
-def build(spec, formulation: str = "gibbs-appell", *, jacobian: bool = False, progress=None, jobs=None) -> "Model":
+def build(spec, formulation: str = "gibbs-appell", *, jacobian: bool = False, parameters=None, progress=None,
+          jobs=None) -> "Model":
     """The compiled model of ``spec`` (an ``appell.Spec``, a TOML path or a dict).
 
     Compiles once per topology and generator; later calls load the cached
@@ -157,17 +205,28 @@ def build(spec, formulation: str = "gibbs-appell", *, jacobian: bool = False, pr
     optional callable receiving one-line status messages (each stage with its
     time, the compile unit by unit); ``jobs`` compiler processes run at once
     (default: the cores available).
+
+    ``parameters`` (names of runtime parameters, ``model.param_names``) compiles in the
+    derivatives of the rhs along them, ``d x_dot / d p`` (with the Jacobian; one library per set
+    of names, cached like the others): :meth:`Model.param_jacobian` and the forward
+    sensitivities of ``simulate(..., sensitivities=[...])``.
     """
     spec = _as_spec(spec)
     _check_formulation(formulation)
+    parameters = check_parameters(spec, parameters)
     module = None
-    for with_jacobian in (True, False) if not jacobian else (True,):
-        module = _find_built(spec, formulation, with_jacobian, progress, jobs)
-        if module is not None:
-            break
+    if parameters is not None:
+        module = _find_built(spec, formulation, True, progress, jobs, parameters)
+    else:
+        for with_jacobian in (True, False) if not jacobian else (True,):
+            module = _find_built(spec, formulation, with_jacobian, progress, jobs)
+            if module is not None:
+                break
     if module is None:
-        name, mid = module_name(spec, formulation, jacobian), model_id(spec, formulation, jacobian)
-        module = _derive_and_compile(spec, formulation, name, mid, progress, jobs, jacobian)
+        jacobian = jacobian or parameters is not None
+        name, mid = module_name(spec, formulation, jacobian, parameters), model_id(spec, formulation, jacobian,
+                                                                                   parameters)
+        module = _derive_and_compile(spec, formulation, name, mid, progress, jobs, jacobian, parameters)
     return Model(module, spec, formulation, shape_values=_stored_shape_values(module, spec))
 
 
@@ -236,23 +295,24 @@ def compute_shape_values(spec, names) -> dict:
     return {n: shape_param_value(spec, n) for n in names}
 
 
-def _rebuild(spec_dict, formulation, jacobian):
+def _rebuild(spec_dict, formulation, jacobian, parameters=None):
     """The model of a pickled :class:`Model` (see ``Model.__reduce__``)."""
     from .spec import Spec
 
-    return build(Spec.from_dict(spec_dict), formulation, jacobian=jacobian)
+    return build(Spec.from_dict(spec_dict), formulation, jacobian=jacobian, parameters=parameters)
 
 
-def _find_built(spec, formulation, jacobian, progress, jobs):
+def _find_built(spec, formulation, jacobian, progress, jobs, parameters=None):
     """The preset or cached library of this model, or None."""
-    name, mid = module_name(spec, formulation, jacobian), model_id(spec, formulation, jacobian)
+    name, mid = module_name(spec, formulation, jacobian, parameters), model_id(spec, formulation, jacobian,
+                                                                               parameters)
     module = load_preset(name)
     if module is not None and getattr(module, "MODEL_ID", None) != mid:
         module = None
     return module if module is not None else _load_indexed(name, mid, progress, jobs)
 
 
-def _derive_and_compile(spec, formulation, name, mid, progress, jobs, jacobian=False):
+def _derive_and_compile(spec, formulation, name, mid, progress, jobs, jacobian=False, parameters=None):
     """Derive, emit and compile under a lock keyed by the model id, so processes that build the
     same new model at once derive it once: the others wait, then load what the first built."""
     say = progress or (lambda message: None)
@@ -262,7 +322,7 @@ def _derive_and_compile(spec, formulation, name, mid, progress, jobs, jacobian=F
         module = _load_indexed(name, mid)
         if module is not None:
             return module
-        files, _ = generate_sources(spec, formulation, progress, jacobian=jacobian)
+        files, _ = generate_sources(spec, formulation, progress, jacobian=jacobian, parameters=parameters)
         module = compile_module(name, files, progress=progress, jobs=jobs)
         tmp = index.with_suffix(f".{os.getpid()}.tmp")
         tmp.write_text(json.dumps({"module": name, "directory": str(Path(module.path).parent)}))
@@ -393,7 +453,7 @@ class Model:
         """A model pickles as its spec, formulation and whether it has derivatives, never as a pointer:
         unpickled (in another process, on a Dask worker) it loads the compiled library from that
         machine's cache or builds it. Inputs replaced with :meth:`with_inputs` are not carried."""
-        return _rebuild, (self.spec.to_dict(), self.formulation, self.has_jacobian)
+        return _rebuild, (self.spec.to_dict(), self.formulation, self.has_jacobian, self.sensitivity_params)
 
     # -- arguments -------------------------------------------------------------
     def params(self, p=None) -> np.ndarray:
@@ -557,6 +617,65 @@ class Model:
     def has_jacobian(self) -> bool:
         """Whether the library holds the analytic derivatives (else the first use builds them)."""
         return bool(self._c.HAS_JACOBIAN)
+
+    @property
+    def sensitivity_params(self):
+        """The runtime parameters whose derivatives the library holds (``build(..., parameters=...)``),
+        or None when it has no parameter derivatives at all."""
+        return self._c.SENSITIVITY_PARAMS
+
+    def build_sensitivities(self, parameters, progress=None, jobs=None):
+        """The compiled library with the derivatives along ``parameters`` (names of
+        :attr:`param_names`), built (once, cached) unless this model's has them all; the model then
+        uses it for everything. Returns the library."""
+        wanted = check_parameters(self.spec, parameters)
+        unknown = [n for n in wanted if n not in self._param_index]
+        if unknown:
+            raise NameNotFound(f"parameters: {unknown} are not runtime parameters of this model; see "
+                               "model.param_names")
+        have = self.sensitivity_params
+        if have is None or not set(wanted) <= set(have):
+            full = build(self.spec, self.formulation, parameters=sorted(set(wanted) | set(have or ())),
+                         progress=progress, jobs=jobs)
+            self._c, self.ops, self.module_file = full._c, full.ops, full.module_file
+            self._open_loop = None
+        return self._c
+
+    def _param_seeds(self, names):
+        """``(ns, n_built)`` unit seeds of the built parameter derivatives for ``names``."""
+        built = self.sensitivity_params or ()
+        missing = [n for n in names if n not in built]
+        if missing:
+            raise NameNotFound(f"parameters: the library has no derivatives along {missing} (it has "
+                               f"{list(built) or 'none'}); model.build_sensitivities({missing!r}) builds them, "
+                               "or build(spec, parameters=[...])")
+        seeds = np.zeros((len(names), len(built)))
+        for k, n in enumerate(names):
+            seeds[k, built.index(n)] = 1.0
+        return seeds
+
+    def param_jacobian(self, t, x, p=None, u=None, params=None) -> np.ndarray:
+        """``d(rhs)/dp`` (nx x len(params)) at ``(t, x)`` with the inputs ``u`` held, for the runtime
+        parameters ``params`` (default: every one the library was built for, :attr:`sensitivity_params`),
+        analytic: ``d qdd/dp = -M^-1 d tau/dp`` at the current ``qdd``, from the same recursion. The
+        shape integrals are parameters of their own (computed from the spec's beams when the model
+        opens), so a column is the derivative with the beam's basis held, as :func:`appell.simulate`
+        runs with ``p`` overridden; a name not built raises, saying how to build it."""
+        names = list(self.sensitivity_params or () if params is None else
+                     ([params] if isinstance(params, str) else params))
+        if params is not None:
+            self.build_sensitivities(names)
+        seeds = self._param_seeds(names)
+        nx = len(self.x_names)
+        _, d = self._c.sensitivity(t, self._vec(x), self.prescribed(t), self.params(p), self.inputs(t, u),
+                                   np.zeros((len(names), nx)), seeds, None)
+        return np.ascontiguousarray(d.T)
+
+    def input_jacobian(self, t, x, p=None) -> np.ndarray:
+        """``d(rhs)/du`` (nx x nq) over the generalised forces on ``q_names``: ``[0; M^-1]``."""
+        nq = len(self.q_names)
+        M = self.mass_matrix(t, x, p)
+        return np.vstack([np.zeros((nq, nq)), np.linalg.solve(M, np.eye(nq))])
 
     def build_jacobian(self, progress=None, jobs=None):
         """The compiled library with the analytic derivatives, built (once, cached) if this model's has

@@ -34,6 +34,74 @@ class Result:
         self.stats = stats or {}
         self._cache = {}
 
+    # -- forward sensitivities (simulate(..., sensitivities=[...])) ------------------------------
+    def _set_sensitivities(self, columns, S, seeds):
+        """Keep the sensitivities of a run: ``columns`` name -> row (or slice of rows for ``"x0"``) of
+        ``S`` (samples x ncol x nx), ``seeds`` (ncol x n_built) their directions in the library's
+        parameters."""
+        self._sens_columns, self._S, self._sens_seeds = dict(columns), np.asarray(S), np.asarray(seeds)
+
+    @property
+    def sensitivity_names(self):
+        """The names ``simulate(..., sensitivities=...)`` integrated (empty without)."""
+        return list(getattr(self, "_sens_columns", {}))
+
+    def _column(self, name):
+        from .errors import NameNotFound
+
+        cols = getattr(self, "_sens_columns", None)
+        if not cols:
+            raise NameNotFound("this result has no sensitivities; run simulate(..., sensitivities=[...])")
+        if name not in cols:
+            raise NameNotFound(f"sensitivity {name!r} was not integrated; this run has {list(cols)} "
+                               "(simulate(..., sensitivities=[...]) names them)")
+        return cols[name]
+
+    def sensitivity(self, name):
+        """``d x / d name`` along the run: (samples x nx) over ``model.x_names`` for a parameter,
+        (samples x nx x nx) for ``"x0"`` (``[k, i, j] = d x_i(t_k) / d x0_j``)."""
+        c = self._column(name)
+        if isinstance(c, slice):
+            return np.ascontiguousarray(np.swapaxes(self._S[:, c, :], 1, 2))
+        return self._S[:, c, :].copy()
+
+    def output_sensitivity(self, name, output):
+        """``d output / d name`` along the run for ``output`` a state (``"arm.q"``), a point
+        (``"arm.tip"``: samples x 3, or one axis ``"arm.tip.z"``) or a tip deflection (``"arm.tip_v"``),
+        through the compiled derivatives of the points (their dependence on the state and on the
+        parameter itself). For ``"x0"`` a trailing axis runs over ``model.x_names``."""
+        from .errors import NameNotFound
+
+        m = self.model
+        c = self._column(name)
+        rows = list(range(c.start, c.stop)) if isinstance(c, slice) else [c]
+        if output in m.x_names:
+            out = self._S[:, rows, m.x_names.index(output)]
+            return out if isinstance(c, slice) else out[:, 0]
+        base, axis = output, None
+        if output not in m.point_names and output[-2:] in (".x", ".y", ".z") and output[:-2] in m.point_names:
+            base, axis = output[:-2], "xyz".index(output[-1])
+        if base in m.point_names:
+            k = m.point_names.index(base)
+            sel = [3 * k + a for a in ((0, 1, 2) if axis is None else (axis,))]
+        elif base in m.deflection_names:
+            sel = [3 * len(m.point_names) + m.deflection_names.index(base)]
+        else:
+            raise NameNotFound(f"output {output!r} is not a state, point ('<link>.tip', '<link>.tip.z') or tip "
+                               f"deflection of {m.name!r}; see model.x_names, model.point_names, "
+                               "model.deflection_names")
+        c_ = m._c
+        out = np.empty((len(self.t), len(rows), len(sel)))
+        for i, (t, x) in enumerate(zip(self.t, self.x)):
+            pr = m.prescribed(t)
+            for j, r in enumerate(rows):
+                out[i, j] = c_.points_tangent(t, x, pr, self.p, self._S[i, r], self._sens_seeds[r])[sel]
+        if axis is not None or base in m.deflection_names:
+            out = out[:, :, 0]
+            return out if isinstance(c, slice) else out[:, 0]
+        out = np.swapaxes(out, 1, 2)  # samples x 3 x columns
+        return out if isinstance(c, slice) else out[:, :, 0]
+
     def __len__(self):
         return len(self.t)
 

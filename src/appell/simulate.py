@@ -129,7 +129,8 @@ MAX_STEPS = 1_000_000
 
 
 def simulate(model, t_span, x0=None, p=None, inputs=None, method=None, *, controllers=None, t_eval=None,
-             dt=None, rtol=1e-8, atol=1e-10, samples=None, progress=None, max_steps=MAX_STEPS, **options) -> Result:
+             dt=None, rtol=1e-8, atol=1e-10, samples=None, progress=None, max_steps=MAX_STEPS, sensitivities=None,
+             sensitivity_errcon=True, **options) -> Result:
     """Integrate ``model`` over ``t_span = (t0, t1)`` (s) from ``x0`` (default: the spec's initial state).
 
     ``p`` overrides parameters (dict) or gives the full vector; ``inputs`` replaces
@@ -155,6 +156,18 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method=None, *, contro
     instead of running on (``None``: no limit); a run that cannot go on (NaN, step size below its
     floor, mass matrix no longer positive definite) raises :class:`~appell.IntegrationError`
     naming the time, with the result up to then in its ``.result`` (C integrators).
+
+    ``sensitivities`` (names of runtime parameters, and ``"x0"`` for the initial state) integrates
+    the forward sensitivities ``S = dx/dp`` with the state, in ``dopri5`` or ``radau5``, open loop:
+    the variational equations ``S' = (df/dx) S + df/dp`` from the model's compiled derivatives
+    (:meth:`~appell.Model.build_sensitivities` compiles them on first use, once), stepped together
+    with the state by the same method (the simultaneous corrector, as CVODES's
+    ``CV_SIMULTANEOUS``; ``radau5``'s Newton matrix is block diagonal, CVODES's approximation).
+    ``sensitivity_errcon`` is CVODES's ``errconS``: True (the default) counts the sensitivities in
+    the error control, with the run's ``rtol`` and ``atol / |p|`` (``atol`` for ``x0``); False
+    leaves them out (the steps are those of the plain run, the sensitivities as accurate as those
+    steps make them). ``result.sensitivity(name)`` then gives them, ``result.output_sensitivity``
+    those of points and deflections.
     """
     if method is None:
         method = default_method(inputs, options)
@@ -206,12 +219,24 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method=None, *, contro
         if t_eval.ndim != 1 or not len(t_eval) or np.any(np.diff(t_eval) < 0) \
                 or t_eval[0] < t_span[0] or t_eval[-1] > t_span[1]:
             raise AppellError(f"t_eval: expected ascending times within t_span {t_span}")
+    sens = None
+    if sensitivities is not None:
+        sens = _sensitivity_setup(model, sensitivities, method, inputs, controllers, pvec, progress)
     wants_jacobian = method == "radau5" or (method in IMPLICIT and "jac" not in options)
     if wants_jacobian and not (callable(inputs) and not isinstance(inputs, dict)):
         model.build_jacobian(progress=progress)  # before the drive, which takes the library's functions
     f, drive = _rhs_function(model, p, inputs, controllers)
     nz = drive.nz if drive is not None else 0
     x0 = np.concatenate([x0, np.zeros(nz)])
+    nplain = len(x0)
+    if sens is not None:
+        try:
+            drive.set_sensitivities(sens["seeds"])
+        except ValueError as exc:
+            raise AppellError(f"sensitivities: {exc}") from None
+        x0 = np.concatenate([x0, sens["S0"].ravel()])
+        atol = np.concatenate([np.broadcast_to(np.asarray(atol, dtype=float), (nplain,)),
+                               sens["atol"](np.asarray(atol, dtype=float), sensitivity_errcon)])
     events = [_limit_event(i, bound, side) for i, lo, hi in zip(watch, lower, upper)
               for bound, side in ((lo, 1.0), (hi, -1.0))]
     from ._drive import TooManySteps
@@ -248,17 +273,73 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method=None, *, contro
         if drive is not None:  # the drive may be the model's cached one: leave it unwatched and unlimited
             drive.max_nfev = 0
             drive.unwatch()
+            if sens is not None:
+                drive.set_sensitivities(None)
     stats["seconds"] = time.perf_counter() - start
     if progress:
         progress(f"integrated {t_span[1] - t_span[0]:g} s in {stats['seconds']:.2f} s ({stats['nfev']} rhs calls)")
     u = inputs if drive is None else None
+    S = None
+    if sens is not None:
+        x, S = x[:, :nplain], x[:, nplain:].reshape(len(t), len(sens["seeds"]), nplain)
+        x0 = x0[:nplain]
     result = Result(model, t, x[:, : len(x0) - nz], pvec, stats, drive=drive, z=x[:, len(x0) - nz :], u=u)
+    if S is not None:
+        result._set_sensitivities(sens["columns"], S, sens["seeds"])
     if drive is not None and drive.left_which >= 0:  # a C integrator stopped at a limit
         k = drive.left_which
         raise MotionLimitError(f"{limits[k].describe(drive.left_value)} by t = {drive.left_t:.6g} s (the end of "
                                "the first step outside); the run stopped there (the error's .result holds it up "
                                "to then)", result, drive.left_t, limits[k].name)
     return result
+
+
+def _sensitivity_setup(model, sensitivities, method, inputs, controllers, pvec, progress):
+    """What a run with forward sensitivities needs: the columns (name -> rows of S), the seeds in the
+    library's parameters, S0 and the sensitivities' atol; checks the request and builds the library."""
+    if method not in ("dopri5", "radau5"):
+        raise AppellError(f"sensitivities: integrated by the C integrators; pass method='dopri5' or 'radau5', "
+                          f"not {method!r}")
+    if callable(inputs) and not isinstance(inputs, dict):
+        raise AppellError("sensitivities: integrated open loop in C; a Python input u(t, x) cannot be "
+                          "differentiated: give the inputs as profiles")
+    if isinstance(sensitivities, str):
+        sensitivities = [sensitivities]
+    names = list(sensitivities)
+    if len(set(names)) != len(names):
+        raise AppellError(f"sensitivities: {names} names one twice; name each once")
+    params = [n for n in names if n != "x0"]
+    unknown = [n for n in params if n not in model.param_names]
+    if unknown:
+        raise AppellError(f"sensitivities: {unknown} are not runtime parameters of {model.name!r} (see "
+                          "model.param_names) nor 'x0' (the initial state)")
+    model.build_sensitivities(params, progress=progress)
+    nx = len(model.x_names)
+    built = list(model.sensitivity_params)
+    columns, seeds, s0, scale = {}, [], [], []
+    for n in names:
+        row = np.zeros(len(built))
+        if n == "x0":
+            columns[n] = slice(len(seeds), len(seeds) + nx)
+            seeds += [row] * nx
+            s0 += list(np.eye(nx))
+            scale += [1.0] * nx
+        else:
+            columns[n] = len(seeds)
+            row[built.index(n)] = 1.0
+            seeds.append(row)
+            s0.append(np.zeros(nx))
+            value = abs(pvec[model.param_names.index(n)])
+            scale.append(value if value > 0 else 1.0)
+    scale = np.array(scale)
+
+    def atol(base, errcon):
+        if not errcon:
+            return np.full(len(scale) * nx, np.inf)
+        return (np.broadcast_to(base, (nx,))[None, :] / scale[:, None]).ravel()
+
+    return {"columns": columns, "seeds": np.array(seeds).reshape(len(seeds), len(built)),
+            "S0": np.array(s0).reshape(len(seeds), nx), "atol": atol}
 
 
 def _reporter(progress, end):
@@ -274,8 +355,8 @@ def _partial(model, drive, pvec, nz):
     if drive is None or drive.partial is None or not len(drive.partial[0]):
         return None
     t, s = drive.partial
-    return Result(model, t, s[:, : s.shape[1] - nz], pvec, {"nfev": int(drive.nfev)}, drive=drive,
-                  z=s[:, s.shape[1] - nz:])
+    nx = len(model.x_names)  # a run with sensitivities has them after [x, z]
+    return Result(model, t, s[:, :nx], pvec, {"nfev": int(drive.nfev)}, drive=drive, z=s[:, nx:nx + nz])
 
 
 def _end_of(drive):

@@ -156,11 +156,20 @@ static const double DP_P[7][4] = {
     {0.0, 40617522.0 / 29380423.0, -110615467.0 / 29380423.0, 69997945.0 / 29380423.0},
 };
 
+/* The components the error norms count: those with a finite atol (a component given atol = +inf, such as a
+ * forward sensitivity left out of the error control, is integrated but not counted; at least one). */
+static int counted(int n, const double *atol)
+{
+    int c = 0;
+    for (int i = 0; i < n; ++i) c += isfinite(atol[i]) ? 1 : 0;
+    return c > 0 ? c : 1;
+}
+
 int appell_first_step(const appell_system *sys, double t0, double t1, const double *y, const double *f0,
                       double *f1, double *tmp, const double *atol, double rtol, double max_step, int order,
                       double *h_abs)
 {
-    const int n = sys->n;
+    const int n = sys->n, nerr = counted(n, atol);
     double d0 = 0.0, d1 = 0.0, d2 = 0.0, h0, h1;
     int rc;
     for (int i = 0; i < n; ++i) {
@@ -168,8 +177,8 @@ int appell_first_step(const appell_system *sys, double t0, double t1, const doub
         d0 += (y[i] / sc) * (y[i] / sc);
         d1 += (f0[i] / sc) * (f0[i] / sc);
     }
-    d0 = sqrt(d0 / n);
-    d1 = sqrt(d1 / n);
+    d0 = sqrt(d0 / nerr);
+    d1 = sqrt(d1 / nerr);
     h0 = (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 : 0.01 * d0 / d1;
     h0 = fmin(h0, fabs(t1 - t0));
     for (int i = 0; i < n; ++i) tmp[i] = y[i] + h0 * f0[i];
@@ -179,7 +188,7 @@ int appell_first_step(const appell_system *sys, double t0, double t1, const doub
         double sc = atol[i] + fabs(y[i]) * rtol, d = (f1[i] - f0[i]) / sc;
         d2 += d * d;
     }
-    d2 = sqrt(d2 / n) / h0;
+    d2 = sqrt(d2 / nerr) / h0;
     if (d1 <= 1e-15 && d2 <= 1e-15)
         h1 = fmax(1e-6, h0 * 1e-3);
     else
@@ -192,7 +201,7 @@ int appell_dopri5(const appell_system *sys, double t0, double t1, double *y, dou
                   const double *te, long m, double max_step, double first_step, long max_steps, double *work,
                   double *out, appell_counts *counts)
 {
-    const int n = sys->n;
+    const int n = sys->n, nerr = counted(n, atol);
     double *K = work, *y_new = work + 7 * n, *tmp = work + 8 * n; /* K: the 7 stages, row by row */
     double t = t0, h_abs;
     long j = 0;
@@ -245,7 +254,7 @@ int appell_dopri5(const appell_system *sys, double t0, double t1, double *y, dou
                 double sc = atol[i] + fmax(fabs(y[i]), fabs(y_new[i])) * rtol;
                 err += (xx * h / sc) * (xx * h / sc);
             }
-            err = sqrt(err / n);
+            err = sqrt(err / nerr);
             if (err < 1) {
                 double factor = err == 0 ? 10.0 : fmin(10.0, 0.9 * pow(err, -0.2));
                 if (rejected)
@@ -404,7 +413,7 @@ int appell_radau5(const appell_system *sys, appell_jac_fn jac, double t0, double
                   double *work, double *cwork, int *iwork, double *out, appell_counts *counts,
                   appell_implicit_counts *icounts)
 {
-    const int n = sys->n;
+    const int n = sys->n, nerr = counted(n, atol);
     const double s6 = sqrt(6.0);
     const double C0 = (4.0 - s6) / 10.0, C1 = (4.0 + s6) / 10.0;
     const double E0 = (-13.0 - 7.0 * s6) / 3.0, E1 = (-13.0 + 7.0 * s6) / 3.0, E2 = -1.0 / 3.0;
@@ -517,7 +526,7 @@ int appell_radau5(const appell_system *sys, appell_jac_fn jac, double t0, double
                         dW[2 * n + i] = cimag(fc[i]);
                         for (int k = 0; k < 3; ++k) dnorm += (dW[k * n + i] / sc[i]) * (dW[k * n + i] / sc[i]);
                     }
-                    dnorm = sqrt(dnorm / (3 * n));
+                    dnorm = sqrt(dnorm / (3 * nerr));
                     if (dW_old >= 0)
                         rate = dnorm / dW_old;
                     if (rate >= 0 && (rate >= 1 || pow(rate, NEWTON_MAXITER - n_iter + 1) / (1 - rate) * dnorm > newton_tol))
@@ -560,7 +569,7 @@ int appell_radau5(const appell_system *sys, appell_jac_fn jac, double t0, double
                 sc[i] = atol[i] + fmax(fabs(y[i]), fabs(y_new[i])) * rtol;
                 err_norm += (er[i] / sc[i]) * (er[i] / sc[i]);
             }
-            err_norm = sqrt(err_norm / n);
+            err_norm = sqrt(err_norm / nerr);
             safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter);
             if (rejected && err_norm > 1) {
                 for (int i = 0; i < n; ++i) tmp[i] = y[i] + er[i];
@@ -570,7 +579,7 @@ int appell_radau5(const appell_system *sys, appell_jac_fn jac, double t0, double
                 solve_real(n, LR, piv_r, er);
                 err_norm = 0.0;
                 for (int i = 0; i < n; ++i) err_norm += (er[i] / sc[i]) * (er[i] / sc[i]);
-                err_norm = sqrt(err_norm / n);
+                err_norm = sqrt(err_norm / nerr);
             }
             if (!isfinite(err_norm))
                 return fail(counts, APPELL_E_DIVERGED, t, 0.0);
