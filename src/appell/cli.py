@@ -397,6 +397,51 @@ _finite = _checked(float, lambda v: True, "a finite number")
 _samples = _checked(int, lambda v: v >= 2, "a whole number of samples >= 2 (the start and the end)")
 
 
+def cmd_fit(args) -> int:
+    """Identify runtime parameters from measured time series (appell.design.fit) and print them with
+    their standard errors and confidence intervals."""
+    import json
+
+    from .design import fit
+
+    if not args.param:
+        raise AppellError("fit: name the parameters to identify with --param NAME[=start] (see model.param_names)")
+    if not args.output:
+        raise AppellError("fit: name the measured outputs with --output NAME (columns of the CSV)")
+    start = {}
+    for item in args.param:
+        name, eq, value = item.partition("=")
+        try:
+            start[name.strip()] = float(value) if eq else None
+        except ValueError:
+            raise AppellError(f"--param {item}: the start after '=' must be a number") from None
+    weights = None
+    if args.weight:
+        weights = {}
+        for item in args.weight:
+            name, _, value = item.partition("=")
+            try:
+                weights[name.strip()] = float(value)
+            except ValueError:
+                raise AppellError(f"--weight {item}: expected OUTPUT=WEIGHT (1 / noise sigma)") from None
+    if args.out:
+        _output_file("--out", args.out, args.force, (".json",), "a fit")
+    _, model = _load(args)
+    model.build_sensitivities([n for n in start if n in model.param_names], progress=_say)
+    result = fit(model, args.data, start, outputs=args.output, weights=weights, x0_free=args.x0_free,
+                 method=args.method or "dopri5", rtol=args.rtol or 1e-8, atol=args.atol or 1e-10,
+                 progress=_say if args.verbose else None)
+    print(result.summary())
+    if args.out:
+        Path(args.out).write_text(json.dumps({
+            "names": result.names, "estimates": result.estimates, "stderr": result.stderr,
+            "confidence": {k: list(v) for k, v in result.confidence.items()}, "level": result.level,
+            "covariance": result.covariance.tolist(), "cost": result.cost, "sigma2": result.sigma2,
+            "runs": result.runs, "seconds": result.seconds, "message": result.message}, indent=2))
+        _say(f"wrote {args.out}")
+    return 0 if result.success else 1
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse, its errors in appell's one line (``appell: error: argument --rtol: ...``, exit status 2)."""
 
@@ -462,6 +507,22 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="sweep.zarr", help="Zarr store (default ./sweep.zarr)")
     p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
     p.set_defaults(fn=cmd_sweep)
+    p = with_spec("fit", "identify runtime parameters from measured time series (least squares, sensitivities)")
+    p.add_argument("data", help="CSV with a header: a time column 't' and one column per --output")
+    p.add_argument("--param", action="append", metavar="NAME[=START]",
+                   help="a runtime parameter to identify, started at START (default: the spec's value)")
+    p.add_argument("--output", action="append", metavar="NAME",
+                   help="a measured output: a state (arm.q), a point coordinate (arm.tip.z) or a deflection")
+    p.add_argument("--weight", action="append", metavar="NAME=W",
+                   help="the weight of an output's residuals, 1 / its noise sigma (default 1)")
+    p.add_argument("--x0-free", action="store_true", help="fit the initial state too")
+    p.add_argument("--method", help="dopri5 (default) or radau5")
+    p.add_argument("--rtol", type=_positive, help="relative tolerance of the runs (default 1e-8)")
+    p.add_argument("--atol", type=_positive, help="absolute tolerance of the runs (default 1e-10)")
+    p.add_argument("--out", help="write the estimates, covariance and intervals to a .json file")
+    p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
+    p.add_argument("--verbose", action="store_true", help="print every run's parameters")
+    p.set_defaults(fn=cmd_fit)
     p = with_spec("export", "the model as plain C (library, program, Makefile, CMake) or as an FMI 2.0 FMU")
     p.add_argument("--c", metavar="DIR", help="directory for the C library, main.c, Makefile and CMakeLists.txt")
     p.add_argument("--fmu", metavar="OUT.fmu", help="an FMI 2.0 FMU, model exchange and co-simulation")
