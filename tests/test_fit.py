@@ -103,3 +103,13 @@ def test_cli_fit_from_a_csv(boom, measured, tmp_path, capsys):
     assert abs(saved["estimates"]["boom.payload_mass"] - 0.2) < 2 * saved["stderr"]["boom.payload_mass"]
     assert main(["fit", str(spec_path), str(path), "--param", "boom.payload_mass", "--output", "boom.tip_v"]) == 2
     assert "boom.tip_v" in capsys.readouterr().err
+
+
+def test_gallery_example_identifies_the_boom(boom):
+    """examples/identify_boom.py, as a user runs it: every estimate within 2 sigma of its truth."""
+    import runpy
+
+    ns = runpy.run_path(str(EXAMPLES / "identify_boom.py"))
+    model, truth, result = ns["identify"](samples=101)
+    for n in ns["NAMES"]:
+        assert abs(result.estimates[n] - truth[n]) < 2 * result.stderr[n], n
