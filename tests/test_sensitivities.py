@@ -316,3 +316,21 @@ def test_output_sensitivities_of_points_and_deflections(sens_model):
         res.output_sensitivity(names[0], "arm.nowhere")
     with pytest.raises(NameNotFound, match="not integrated"):
         res.sensitivity("arm.density")
+
+
+def test_sweep_stores_the_sensitivities_of_every_output(sens_model):
+    pytest.importorskip("xarray")
+    model = sens_model("rigid")
+    table = {"l1.payload_mass": [0.15, 0.3]}
+    t_eval = np.linspace(0.0, 0.3, 4)
+    ds = appell.sweep(model, table, (0.0, 0.3), outputs=["l0.q", "l2.tip"], t_eval=t_eval, progress=False,
+                      sensitivities=["l0.mass"], rtol=1e-10, atol=1e-12, n_jobs=2)
+    assert ds["d(l2.tip)/d(l0.mass)"].dims == ("run", "time", "axis")
+    for k, m in enumerate(table["l1.payload_mass"]):
+        r = appell.simulate(model, (0.0, 0.3), p={"l1.payload_mass": m}, t_eval=t_eval, rtol=1e-10, atol=1e-12,
+                            sensitivities=["l0.mass"])
+        np.testing.assert_array_equal(ds["d(l0.q)/d(l0.mass)"].values[k], r.output_sensitivity("l0.mass", "l0.q"))
+        np.testing.assert_array_equal(ds["d(l2.tip)/d(l0.mass)"].values[k],
+                                      r.output_sensitivity("l0.mass", "l2.tip"))
+    with pytest.raises(AppellError, match="x0"):
+        appell.sweep(model, table, (0.0, 0.3), progress=False, sensitivities=["x0"])

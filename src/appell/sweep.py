@@ -87,7 +87,7 @@ def parameter_table(model, params) -> tuple[list, np.ndarray]:
     return names, np.column_stack([columns[n] for n in names])
 
 
-def _output_layout(model, outputs):
+def _output_layout(model, outputs, sensitivities=None):
     """``[(name, kind, index, axis?)]``: states ``("x", k)``, prescribed ``("pr", k)``, points ``("pt", k)``
     (3 components), deflections ``("def", k)``."""
     if outputs is None:
@@ -106,6 +106,17 @@ def _output_layout(model, outputs):
             raise AppellError(f"outputs: {name!r} is not a state, prescribed coordinate, point or deflection of "
                               f"{model.name}; choose from model.x_names, model.prescribed_names, model.point_names, "
                               "model.deflection_names")
+    for par in sensitivities or ():  # d(output)/d(parameter) of every output, with the output's shape
+        if par == "x0":
+            raise AppellError("sensitivities: a sweep stores the sensitivities to parameters; 'x0' (an nx x nx "
+                              "matrix per sample) is for appell.simulate")
+        if par not in model.param_names:
+            raise AppellError(f"sensitivities: {par!r} is not a runtime parameter of {model.name}; see "
+                              "model.param_names")
+        for name, kind, _ in list(layout):
+            if kind == "pr":
+                continue  # a prescribed coordinate does not depend on the parameters
+            layout.append((f"d({name})/d({par})", "spt" if kind == "pt" else "s", (name, par)))
     return layout
 
 
@@ -116,10 +127,12 @@ def _extract(model, result, layout, ntime):
     need_points = any(kind in ("pt", "def") for _, kind, _ in layout)
     pts = result.points() if need_points and n else {}
     for name, kind, k in layout:
-        shape = (ntime, 3) if kind == "pt" else (ntime,)
+        shape = (ntime, 3) if kind in ("pt", "spt") else (ntime,)
         arr = np.full(shape, np.nan)
         if n:
-            if kind == "x":
+            if kind in ("s", "spt"):
+                arr[:n] = result.output_sensitivity(k[1], k[0]) if result.sensitivity_names else np.nan
+            elif kind == "x":
                 arr[:n] = result.x[:, k]
             elif kind == "pr":
                 arr[:n] = result.prescribed()[:, k]
@@ -160,7 +173,8 @@ def run_rows(model, names, rows, t_span, t_eval, method, options, layout):
 def _chunk_task(payload):
     """A chunk of rows on a Dask worker: the model from the worker's cache (or built from the spec)."""
     model, names, rows, t_span, t_eval, method, options, outputs = payload
-    return run_rows(model, names, rows, t_span, t_eval, method, options, _output_layout(model, outputs))
+    return run_rows(model, names, rows, t_span, t_eval, method, options,
+                    _output_layout(model, outputs, options.get("sensitivities")))
 
 
 def sweep(model, params, t_span, *, outputs=None, method="dopri5", n_jobs=None, client=None, t_eval=None,
@@ -175,7 +189,9 @@ def sweep(model, params, t_span, *, outputs=None, method="dopri5", n_jobs=None, 
     ``n_jobs`` threads (default: the cores available) run the rows on this machine; with
     ``client`` (a ``dask.distributed.Client``) chunks of ``chunk`` rows go to its workers instead.
     ``out`` (a path ending in ``.zarr``) streams finished chunks to a Zarr store and returns it
-    opened lazily. ``progress`` shows a tqdm bar (runs, failures, rate).
+    opened lazily. ``progress`` shows a tqdm bar (runs, failures, rate). ``sensitivities`` (parameter
+    names, passed to :func:`appell.simulate`) adds ``"d(<output>)/d(<parameter>)"`` for every output and
+    named parameter, each run's forward sensitivities, shaped as its output.
 
     The Dataset has dimensions ``run`` and ``time`` (``axis`` for points), one variable per output,
     the parameter columns as coordinates along ``run``, and per run ``status`` (``"ok"`` or
@@ -183,7 +199,7 @@ def sweep(model, params, t_span, *, outputs=None, method="dopri5", n_jobs=None, 
     """
     xr = _need("xarray", "appell.sweep")
     names, values = parameter_table(model, params)
-    layout = _output_layout(model, outputs)
+    layout = _output_layout(model, outputs, options.get("sensitivities"))
     if t_eval is None:
         if samples is not None and (int(samples) != samples or samples < 2):
             raise AppellError(f"samples: expected a whole number of at least 2, got {samples!r}")
@@ -299,7 +315,8 @@ class _Sink:
         self.message = np.empty(nrun, dtype=object)
         self.scalars = {"seconds": np.full(nrun, np.nan), "nfev": np.full(nrun, -1, dtype=np.int64)}
         if out is None:
-            self.data = {n: np.full((nrun, ntime, 3) if k == "pt" else (nrun, ntime), np.nan) for n, k, _ in layout}
+            self.data = {n: np.full((nrun, ntime, 3) if k in ("pt", "spt") else (nrun, ntime), np.nan)
+                         for n, k, _ in layout}
         else:
             _need("zarr", "appell.sweep(out=...)")
             self.pending: dict = {}  # chunk index -> {row: result}
@@ -311,7 +328,7 @@ class _Sink:
         return coords
 
     def _dims(self, kind):
-        return ("run", "time", "axis") if kind == "pt" else ("run", "time")
+        return ("run", "time", "axis") if kind in ("pt", "spt") else ("run", "time")
 
     def _template(self):
         import dask.array as da
@@ -319,7 +336,7 @@ class _Sink:
         nrun, ntime = len(self.values), len(self.t_eval)
         data = {}
         for name, kind, _ in self.layout:
-            shape = (nrun, ntime, 3) if kind == "pt" else (nrun, ntime)
+            shape = (nrun, ntime, 3) if kind in ("pt", "spt") else (nrun, ntime)
             chunks = (self.chunk,) + shape[1:]
             data[name] = (self._dims(kind), da.full(shape, np.nan, chunks=chunks))
         data["seconds"] = ("run", da.full(nrun, np.nan, chunks=self.chunk))
@@ -332,7 +349,7 @@ class _Sink:
     def _attrs(self, ds):
         ds.attrs.update(model=self.model.name, formulation=self.model.formulation, method=str(self.method),
                         parameters=", ".join(self.names))
-        if any(k == "pt" for _, k, _ in self.layout):
+        if any(k in ("pt", "spt") for _, k, _ in self.layout):
             ds = ds.assign_coords(axis=["x", "y", "z"])
         return ds
 
