@@ -334,3 +334,17 @@ def test_sweep_stores_the_sensitivities_of_every_output(sens_model):
                                       r.output_sensitivity("l0.mass", "l2.tip"))
     with pytest.raises(AppellError, match="x0"):
         appell.sweep(model, table, (0.0, 0.3), progress=False, sensitivities=["x0"])
+
+
+@pytest.mark.parametrize("method", ["dopri5", "radau5"])
+def test_sensitivities_outside_the_error_control_stay_accurate(sens_model, method):
+    """Left out of the error control (and of radau5's Newton test), the sensitivities ride on the plain
+    run's steps: at rtol 1e-10 they still agree with the counted ones to 1e-6."""
+    model = sens_model("smooth_joint_laws")
+    opts = dict(method=method, rtol=1e-10, atol=1e-12, t_eval=np.linspace(0.0, 0.4, 9))
+    names = ["a.q_stiffness", "b.mass"]
+    on = appell.simulate(model, (0.0, 0.4), sensitivities=names, **opts)
+    off = appell.simulate(model, (0.0, 0.4), sensitivities=names, sensitivity_errcon=False, **opts)
+    for n in names:
+        a, b = on.sensitivity(n), off.sensitivity(n)
+        assert np.max(np.abs(a - b)) < 1e-6 * np.max(np.abs(a)), (method, n)
