@@ -124,18 +124,22 @@ def forward_derivatives(eom, outputs, directions, prefix="D", tangent=None):
     With ``tangent`` (one symbol per direction, the inputs of the code: a tangent vector)
     there is one direction instead, ``sum_k tangent_k d/d directions_k``, and ``jac[i]``
     has the one entry: the directional derivative (a Jacobian-vector product), as cheap as
-    one column of the Jacobian whatever the number of directions.
+    one column of the Jacobian whatever the number of directions. A list of such tangents
+    gives one entry per tangent (vector mode): the values and the local partials are
+    computed once for all of them.
     """
     exprs = list(outputs)
     needed = eom.needed_defs(exprs)
     dirs = [se.Symbol(d.name) for d in directions]
     if tangent is None:
         seed = {d: {j: _ONE} for j, d in enumerate(dirs)}
+        ndir = len(dirs)
     else:
-        if len(tangent) != len(dirs):
-            raise ValueError(f"{len(tangent)} tangent symbols for {len(dirs)} directions")
-        seed = {d: {0: se.Symbol(v.name)} for d, v in zip(dirs, tangent)}
-    ndir = len(dirs) if tangent is None else 1
+        columns = tangent if tangent and isinstance(tangent[0], (list, tuple)) else [tangent]
+        if any(len(col) != len(dirs) for col in columns):
+            raise ValueError(f"tangents of {[len(c) for c in columns]} symbols for {len(dirs)} directions")
+        seed = {d: {j: se.Symbol(col[k].name) for j, col in enumerate(columns)} for k, d in enumerate(dirs)}
+        ndir = len(columns)
     taken = {sym.name for sym in eom.defs}
     D: dict = {}  # intermediate (symengine symbol) -> {direction: symbol of its derivative}
     defs = []

@@ -402,8 +402,9 @@ def jacobian_functions(eom, prefix: str, names: dict, part_ops: int | None = Non
 
 
 _SENSITIVITY_FUNCTIONS = """
-/* The tangent of the free coordinates' inverse dynamics at fixed qdd: dtau (nq) along dx (2 nq, over x) and
- * dp (${ns}, over the parameters it was built for: ${sens_names}), by the chain rule through the recursion. */
+/* The tangents of the free coordinates' inverse dynamics at fixed qdd, ${block} at once: dtau (${block} x nq)
+ * along the rows of dx (${block} x 2 nq, over x) and dp (${block} x ${ns}, over the parameters it was built for:
+ * ${sens_names}), by the chain rule through the recursion (the values and local partials once for all). */
 void ${prefix}_id_tangent(double t, const double *x, const double *qdd, const double *pr, const double *p,
                           const double *dx, const double *dp, double *dtau)
 {
@@ -427,23 +428,30 @@ ${points_body}
 int ${prefix}_sensitivity(double t, const double *x, const double *pr, const double *p, const double *u, int ncol,
                           const double *dx, const double *dp, const double *du, double *xdot, double *dxdot)
 {
-    enum { NQ = ${PREFIX}_NQ, NX = 2 * ${PREFIX}_NQ, NS = ${ns} };
+    enum { NQ = ${PREFIX}_NQ, NX = 2 * ${PREFIX}_NQ, NS = ${ns}, B = ${block} };
     double work[NQ > 0 ? NQ * NQ : 1], b[NQ > 0 ? NQ : 1];
+    double bx[NX > 0 ? B * NX : 1], bp[NS > 0 ? B * NS : 1], bt[NQ > 0 ? B * NQ : 1];
     for (int i = 0; i < NQ; ++i) xdot[i] = x[NQ + i];
     ${prefix}_rhs_terms(t, x, pr, p, u, work, xdot);
     int rc = ${prefix}_cholesky(NQ, work);
     if (rc) return rc;
     ${prefix}_cholesky_apply(NQ, work, xdot + NQ);
-    for (int c = 0; c < ncol; ++c) {
-        const double *dxc = dx + (long)c * NX;
-        double *o = dxdot + (long)c * NX;
-        ${prefix}_id_tangent(t, x, xdot + NQ, pr, p, dxc, NS ? dp + (long)c * NS : dp, b);
-        for (int i = 0; i < NQ; ++i) {
-            o[i] = dxc[NQ + i];
-            b[i] = (du ? du[(long)c * NQ + i] : 0.0) - b[i];
+    for (int c0 = 0; c0 < ncol; c0 += B) {
+        const int nb = ncol - c0 < B ? ncol - c0 : B; /* a last, short block is padded with zero tangents */
+        for (int j = 0; j < B; ++j) {
+            for (int k = 0; k < NX; ++k) bx[j * NX + k] = j < nb ? dx[(long)(c0 + j) * NX + k] : 0.0;
+            for (int k = 0; k < NS; ++k) bp[j * NS + k] = j < nb ? dp[(long)(c0 + j) * NS + k] : 0.0;
         }
-        ${prefix}_cholesky_apply(NQ, work, b);
-        for (int i = 0; i < NQ; ++i) o[NQ + i] = b[i];
+        ${prefix}_id_tangent(t, x, xdot + NQ, pr, p, bx, bp, bt);
+        for (int j = 0; j < nb; ++j) {
+            double *o = dxdot + (long)(c0 + j) * NX;
+            for (int i = 0; i < NQ; ++i) {
+                o[i] = bx[j * NX + NQ + i];
+                b[i] = (du ? du[(long)(c0 + j) * NQ + i] : 0.0) - bt[j * NQ + i];
+            }
+            ${prefix}_cholesky_apply(NQ, work, b);
+            for (int i = 0; i < NQ; ++i) o[NQ + i] = b[i];
+        }
     }
     return 0;
 }
@@ -459,35 +467,47 @@ int ${prefix}_sensitivity(double t, const double *x, const double *pr, const dou
 """
 
 
+#: tangents of the inverse dynamics computed together by one call of ``<prefix>_id_tangent`` (vector
+#: mode: the inverse dynamics and the local partials once for all of them)
+SENSITIVITY_BLOCK = 4
+
+
 def sensitivity_functions(eom, prefix: str, names: dict, parameters, part_ops: int | None = None):
     """``[(Function, EmittedFunction)]`` of ``<prefix>_id_tangent`` and ``<prefix>_points_tangent``: the
     directional derivatives (one forward pass, :func:`~appell.codegen.derivatives.forward_derivatives`
-    with a tangent) of the free coordinates' inverse dynamics along ``(dx, dp)`` and of the points along
-    ``(dx[:nq], dp)``, ``dp`` over the runtime parameters named in ``parameters`` (in that order).
-    ``names`` gets the C spellings of the tangent symbols."""
+    with tangents) of the free coordinates' inverse dynamics along :data:`SENSITIVITY_BLOCK` tangents
+    ``(dx, dp)`` at once and of the points along one ``(dx[:nq], dp)``, ``dp`` over the runtime
+    parameters named in ``parameters`` (in that order)."""
     from .derivatives import forward_derivatives
 
     s = eom.symbols
     nq = len(s.q)
+    nx, ns = 2 * nq, len(parameters)
     index = {n: k for k, n in enumerate(eom.param_names)}
     chosen = [s.params[index[n]] for n in parameters]
-    tx = [sp.Symbol(f"_tx{k}") for k in range(2 * nq)]
-    tp = [sp.Symbol(f"_tp{k}") for k in range(len(chosen))]
-    names = dict(names, **{v.name: f"dx[{k}]" for k, v in enumerate(tx)},
-                 **{v.name: f"dp[{k}]" for k, v in enumerate(tp)})
     out = []
-    for fname, args, outputs, directions, tangent, doc in [
+    for fname, args, outputs, directions, block, doc in [
         ("id_tangent", "double t, const double *x, const double *qdd, const double *pr, const double *p, "
          "const double *dx, const double *dp, double *dtau", eom.inverse_dynamics[:nq],
-         list(s.q) + list(s.qd) + chosen, tx + tp, "d tau along (dx, dp) at fixed qdd"),
+         list(s.q) + list(s.qd) + chosen, SENSITIVITY_BLOCK, "d tau along (dx, dp) at fixed qdd"),
         ("points_tangent", "double t, const double *x, const double *pr, const double *p, const double *dx, "
-         "const double *dp, double *dpoints", eom.points, list(s.q) + chosen, tx[:nq] + tp,
-         "d points along (dx, dp)"),
+         "const double *dp, double *dpoints", eom.points, list(s.q) + chosen, 1, "d points along (dx, dp)"),
     ]:
+        # tangent j of the block: dx[j * nx + k] along x (only q for the points), dp[j * ns + k] along p
+        nd = len(directions) - ns
+        tangent = [[sp.Symbol(f"_tx{j}_{k}") for k in range(nd)] + [sp.Symbol(f"_tp{j}_{k}") for k in range(ns)]
+                   for j in range(block)]
+        spelled = dict(names)
+        for j, col in enumerate(tangent):
+            spelled.update((v.name, f"dx[{j * nx + k}]") for k, v in enumerate(col[:nd]))
+            spelled.update((v.name, f"dp[{j * ns + k}]") for k, v in enumerate(col[nd:]))
         defs, jac = forward_derivatives(eom, outputs, directions, prefix="T", tangent=tangent)
         target = "dtau" if fname == "id_tangent" else "dpoints"
-        fn = Function(f"{prefix}_{fname}", args, [(f"{target}[{i}]", None) for i in range(len(outputs))], doc)
-        out.append((fn, emit_converted(fn, defs, [row[0] for row in jac], names, part_ops)))
+        n = len(outputs)
+        fn = Function(f"{prefix}_{fname}", args, [(f"{target}[{j * n + i}]", None) for j in range(block)
+                                                  for i in range(n)], doc)
+        out.append((fn, emit_converted(fn, defs, [jac[i][j] for j in range(block) for i in range(n)], spelled,
+                                       part_ops)))
     return out
 
 
@@ -584,7 +604,8 @@ def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None 
         metadata["sensitivity_params"] = parameters
     body = {f"body_{e.name[len(prefix) + 1:]}": e.body for e in emitted}
     jac_bodies = dict(body=body.pop("body_id_jacobian", None), points_body=body.pop("body_points_jacobian", None))
-    sens_subs = dict(ns=len(parameters or ()), sens_names=", ".join(parameters or ()) or "none", id_body=body.pop("body_id_tangent", None),
+    sens_subs = dict(ns=len(parameters or ()), block=SENSITIVITY_BLOCK,
+                     sens_names=", ".join(parameters or ()) or "none", id_body=body.pop("body_id_tangent", None),
                      points_body=body.pop("body_points_tangent", None))
     jacobian_text = string.Template(_JACOBIAN_FUNCTIONS).substitute(subs, **jac_bodies) if jacobian else ""
     if parameters is not None:
