@@ -24,7 +24,7 @@ from .spec import (  # noqa: E402
 
 __all__ = [
     "AppellError", "BuildError", "SpecError", "IntegrationError", "NameNotFound", "MotionLimitError", "Model", "build", "simulate", "Result",
-    "sweep", "grid", "export", "fmu",
+    "sweep", "grid", "export", "fmu", "design", "fit",
     "Spec", "Link", "Coordinate", "Offset", "Body", "Material", "Section", "Payload",
     "Transmission", "Backlash", "Friction", "Controller", "TipLoad",
     "Constant", "Cycloidal", "Quintic", "Sine", "Table", "FromCallable",
@@ -32,9 +32,14 @@ __all__ = [
 
 
 def __getattr__(name):
-    """``appell.export`` and ``appell.fmu`` load on first use: an FMU's XML tooling costs an import."""
-    if name in ("export", "fmu"):
+    """``appell.export``, ``appell.fmu`` and ``appell.design`` load on first use (an FMU's XML tooling and
+    scipy's optimisers cost an import); ``appell.fit`` is :func:`appell.design.fit`."""
+    if name in ("export", "fmu", "design"):
         import importlib
 
         return importlib.import_module(f".{name}", __name__)
+    if name == "fit":
+        from .design import fit
+
+        return fit
     raise AttributeError(f"module 'appell' has no attribute {name!r}")
