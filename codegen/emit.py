@@ -479,15 +479,127 @@ def jacobian_functions(eom, prefix: str, names: dict, part_ops: int | None = Non
     return out
 
 
+_SENSITIVITY_FUNCTIONS = """
+/* The tangents of the free coordinates' inverse dynamics at fixed qdd, ${block} at once: dtau (${block} x nq)
+ * along the rows of dx (${block} x 2 nq, over x) and dp (${block} x ${ns}, over the parameters it was built for:
+ * ${sens_names}), by the chain rule through the recursion (the values and local partials once for all). */
+void ${prefix}_id_tangent(double t, const double *x, const double *qdd, const double *pr, const double *p,
+                          const double *dx, const double *dp, double *dtau)
+{
+    (void)t; (void)x; (void)qdd; (void)pr; (void)p; (void)dx; (void)dp; (void)dtau;
+${id_body}
+}
+
+/* The tangent of ${prefix}_points along dx (over x; only q enters) and dp (${ns}). */
+void ${prefix}_points_tangent(double t, const double *x, const double *pr, const double *p, const double *dx,
+                              const double *dp, double *dpoints)
+{
+    (void)t; (void)x; (void)pr; (void)p; (void)dx; (void)dp; (void)dpoints;
+${points_body}
+}
+
+/* xdot of rhs and, for ncol tangents (rows of dx: ncol x 2 nq, dp: ncol x ${ns}, du: ncol x nq or NULL for
+ * none), the tangents of xdot in dxdot (ncol x 2 nq): M d qdd = du - d tau(at the current qdd), one Cholesky
+ * factor for all of them. A column of d xdot / d p is the tangent along dx = 0, du = 0 and dp a unit vector;
+ * the forward sensitivities S' = (d f / d x) S + d f / d p are the tangents along dx = S. Returns 0, or k > 0
+ * if M is not positive definite at pivot k. */
+int ${prefix}_sensitivity(double t, const double *x, const double *pr, const double *p, const double *u, int ncol,
+                          const double *dx, const double *dp, const double *du, double *xdot, double *dxdot)
+{
+    enum { NQ = ${PREFIX}_NQ, NX = 2 * ${PREFIX}_NQ, NS = ${ns}, B = ${block} };
+    double work[NQ > 0 ? NQ * NQ : 1], b[NQ > 0 ? NQ : 1];
+    double bx[NX > 0 ? B * NX : 1], bp[NS > 0 ? B * NS : 1], bt[NQ > 0 ? B * NQ : 1];
+    for (int i = 0; i < NQ; ++i) xdot[i] = x[NQ + i];
+    ${prefix}_rhs_terms(t, x, pr, p, u, work, xdot);
+    int rc = ${prefix}_cholesky(NQ, work);
+    if (rc) return rc;
+    ${prefix}_cholesky_apply(NQ, work, xdot + NQ);
+    for (int c0 = 0; c0 < ncol; c0 += B) {
+        const int nb = ncol - c0 < B ? ncol - c0 : B; /* a last, short block is padded with zero tangents */
+        for (int j = 0; j < B; ++j) {
+            for (int k = 0; k < NX; ++k) bx[j * NX + k] = j < nb ? dx[(long)(c0 + j) * NX + k] : 0.0;
+            for (int k = 0; k < NS; ++k) bp[j * NS + k] = j < nb ? dp[(long)(c0 + j) * NS + k] : 0.0;
+        }
+        ${prefix}_id_tangent(t, x, xdot + NQ, pr, p, bx, bp, bt);
+        for (int j = 0; j < nb; ++j) {
+            double *o = dxdot + (long)(c0 + j) * NX;
+            for (int i = 0; i < NQ; ++i) {
+                o[i] = bx[j * NX + NQ + i];
+                b[i] = (du ? du[(long)(c0 + j) * NQ + i] : 0.0) - bt[j * NQ + i];
+            }
+            ${prefix}_cholesky_apply(NQ, work, b);
+            for (int i = 0; i < NQ; ++i) o[NQ + i] = b[i];
+        }
+    }
+    return 0;
+}
+"""
+
+_SENSITIVITY_PROTOTYPES = """/* Parameter derivatives, for the parameters ${sens_names} (dp: ${ns} values over them). */
+void ${prefix}_id_tangent(double t, const double *x, const double *qdd, const double *pr, const double *p,
+                          const double *dx, const double *dp, double *dtau);
+void ${prefix}_points_tangent(double t, const double *x, const double *pr, const double *p, const double *dx,
+                              const double *dp, double *dpoints);
+int ${prefix}_sensitivity(double t, const double *x, const double *pr, const double *p, const double *u, int ncol,
+                          const double *dx, const double *dp, const double *du, double *xdot, double *dxdot);
+"""
+
+
+#: tangents of the inverse dynamics computed together by one call of ``<prefix>_id_tangent`` (vector
+#: mode: the inverse dynamics and the local partials once for all of them)
+SENSITIVITY_BLOCK = 4
+
+
+def sensitivity_functions(eom, prefix: str, names: dict, parameters, part_ops: int | None = None):
+    """``[(Function, EmittedFunction)]`` of ``<prefix>_id_tangent`` and ``<prefix>_points_tangent``: the
+    directional derivatives (one forward pass, :func:`~appell.codegen.derivatives.forward_derivatives`
+    with tangents) of the free coordinates' inverse dynamics along :data:`SENSITIVITY_BLOCK` tangents
+    ``(dx, dp)`` at once and of the points along one ``(dx[:nq], dp)``, ``dp`` over the runtime
+    parameters named in ``parameters`` (in that order)."""
+    from .derivatives import forward_derivatives
+
+    s = eom.symbols
+    nq = len(s.q)
+    nx, ns = 2 * nq, len(parameters)
+    index = {n: k for k, n in enumerate(eom.param_names)}
+    chosen = [s.params[index[n]] for n in parameters]
+    out = []
+    for fname, args, outputs, directions, block, doc in [
+        ("id_tangent", "double t, const double *x, const double *qdd, const double *pr, const double *p, "
+         "const double *dx, const double *dp, double *dtau", eom.inverse_dynamics[:nq],
+         list(s.q) + list(s.qd) + chosen, SENSITIVITY_BLOCK, "d tau along (dx, dp) at fixed qdd"),
+        ("points_tangent", "double t, const double *x, const double *pr, const double *p, const double *dx, "
+         "const double *dp, double *dpoints", eom.points, list(s.q) + chosen, 1, "d points along (dx, dp)"),
+    ]:
+        # tangent j of the block: dx[j * nx + k] along x (only q for the points), dp[j * ns + k] along p
+        nd = len(directions) - ns
+        tangent = [[sp.Symbol(f"_tx{j}_{k}") for k in range(nd)] + [sp.Symbol(f"_tp{j}_{k}") for k in range(ns)]
+                   for j in range(block)]
+        spelled = dict(names)
+        for j, col in enumerate(tangent):
+            spelled.update((v.name, f"dx[{j * nx + k}]") for k, v in enumerate(col[:nd]))
+            spelled.update((v.name, f"dp[{j * ns + k}]") for k, v in enumerate(col[nd:]))
+        defs, jac = forward_derivatives(eom, outputs, directions, prefix="T", tangent=tangent)
+        target = "dtau" if fname == "id_tangent" else "dpoints"
+        n = len(outputs)
+        fn = Function(f"{prefix}_{fname}", args, [(f"{target}[{j * n + i}]", None) for j in range(block)
+                                                  for i in range(n)], doc)
+        out.append((fn, emit_converted(fn, defs, [jac[i][j] for j in range(block) for i in range(n)], spelled,
+                                       part_ops)))
+    return out
+
+
 def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None = None,
-         jacobian: bool = False) -> tuple[dict, dict]:
+         jacobian: bool = False, parameters=None) -> tuple[dict, dict]:
     """C source and header of ``eom``, and the translation units of its long functions' parts;
     returns ``(files, info)``.
 
     ``count_parts`` also counts the operations of the mass matrix and of the forcing
     alone (each with its own CSE; costs extra emission time, changes no file).
     ``part_ops`` overrides :data:`PART_OPS` (for measurements; 0 never cuts a function).
-    ``jacobian`` adds the analytic derivatives (``id_jacobian`` and ``jacobian``).
+    ``jacobian`` adds the analytic derivatives (``id_jacobian`` and ``jacobian``); ``parameters``
+    (runtime parameter names, with ``jacobian``; ``[]`` for none, then along the state only) adds the
+    derivatives along them (``id_tangent``, ``points_tangent``, ``sensitivity``).
     """
     import appell
 
@@ -499,6 +611,16 @@ def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None 
         for jfn, jem in jacobian_functions(eom, prefix, names, part_ops):
             fns.append(jfn)
             emitted.append(jem)
+    if parameters is not None:
+        parameters = list(parameters)
+        if not jacobian:
+            raise ValueError("parameter derivatives need jacobian=True")
+        unknown = [n for n in parameters if n not in eom.param_names]
+        if unknown:
+            raise ValueError(f"unknown parameters {unknown}")
+        for sfn, sem in sensitivity_functions(eom, prefix, names, parameters, part_ops):
+            fns.append(sfn)
+            emitted.append(sem)
     parts = [emit_function(eom, fn, names, part_ops) for fn in functions(eom, prefix, True)] \
         if count_parts else []
     lay = eom.layout
@@ -563,10 +685,18 @@ def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None 
         "ops": header_ops,
         "units": len(units) + 1,
     }
+    if parameters is not None:
+        metadata["sensitivity_params"] = parameters
     body = {f"body_{e.name[len(prefix) + 1:]}": e.body for e in emitted}
     jac_bodies = dict(body=body.pop("body_id_jacobian", None), points_body=body.pop("body_points_jacobian", None))
+    sens_subs = dict(ns=len(parameters or ()), block=SENSITIVITY_BLOCK,
+                     sens_names=", ".join(parameters or ()) or "none", id_body=body.pop("body_id_tangent", None),
+                     points_body=body.pop("body_points_tangent", None))
+    jacobian_text = string.Template(_JACOBIAN_FUNCTIONS).substitute(subs, **jac_bodies) if jacobian else ""
+    if parameters is not None:
+        jacobian_text += string.Template(_SENSITIVITY_FUNCTIONS).substitute(subs, **sens_subs)
     jacobian_subs = dict(
-        jacobian_functions=string.Template(_JACOBIAN_FUNCTIONS).substitute(subs, **jac_bodies) if jacobian else "",
+        jacobian_functions=jacobian_text,
         jacobian_entries=(f"{prefix}_id_jacobian,\n    {prefix}_jacobian,\n    {prefix}_points_jacobian,"
                           if jacobian else "NULL,\n    NULL,\n    NULL,"),
     )
@@ -575,8 +705,10 @@ def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None 
                   for e, fn in zip(emitted, fns) for k in range(len(e.parts))]
     prelude = "\n" + _PART_MACROS + "\n\n/* the parts of the long functions, in " + ", ".join(units) + " */\n" \
         + "\n".join(prototypes) + "\n" if prototypes else ""
-    header = _template("model.h.tmpl").substitute(
-        subs, jacobian_prototypes=string.Template(_JACOBIAN_PROTOTYPES).substitute(subs) if jacobian else "")
+    prototypes_text = string.Template(_JACOBIAN_PROTOTYPES).substitute(subs) if jacobian else ""
+    if parameters is not None:
+        prototypes_text += string.Template(_SENSITIVITY_PROTOTYPES).substitute(subs, **sens_subs)
+    header = _template("model.h.tmpl").substitute(subs, jacobian_prototypes=prototypes_text)
     rhs_subs = dict(
         rhs_terms_function=string.Template(_RHS_TERMS_FROM_ID if direct else _RHS_TERMS_EMITTED).substitute(subs, **body),
         rhs_function=string.Template(_RHS_DIRECT if direct else _RHS_CHOLESKY).substitute(subs, **body),
