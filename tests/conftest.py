@@ -293,3 +293,16 @@ class PinChain:
             out[f"{n}.collar"] = collar
             out[f"{n}.tip"] = last.act(np.array([self.params[f"{n}.front_length"], 0.0, 0.0]))
         return out
+
+
+def central(fun, x, step=1e-6):
+    """Central differences of ``fun`` at ``x``, one column per entry."""
+    f0 = fun(x)
+    out = np.empty((len(f0), len(x)))
+    for j in range(len(x)):
+        h = step * max(1.0, abs(x[j]))
+        xp, xm = x.copy(), x.copy()
+        xp[j] += h
+        xm[j] -= h
+        out[:, j] = (fun(xp) - fun(xm)) / (2 * h)
+    return out

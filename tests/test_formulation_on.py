@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import chain_spec, random_params, random_state, rel_err
+from conftest import central, chain_spec, random_params, random_state, rel_err
 from test_formulations import (FLEXIBLE, PRESCRIBED, RIGID, flexible_spec, motor_spec, random_motion,
                                random_param_vector)
 
@@ -149,18 +149,6 @@ def build_on(spec, jacobian=True):
     if key not in _BUILT:
         _BUILT[key] = appell.build(spec, formulation="gibbs-appell-on", jacobian=jacobian)
     return _BUILT[key]
-
-
-def central(fun, x, step=1e-6):
-    f0 = fun(x)
-    out = np.empty((len(f0), len(x)))
-    for j in range(len(x)):
-        h = step * max(1.0, abs(x[j]))
-        xp, xm = x.copy(), x.copy()
-        xp[j] += h
-        xm[j] -= h
-        out[:, j] = (fun(xp) - fun(xm)) / (2 * h)
-    return out
 
 
 def test_compiled_rigid_rhs_equals_the_default_and_its_jacobian_central_differences(build_model):

@@ -19,23 +19,10 @@ import numpy as np
 import pytest
 
 import appell
-from conftest import chain_spec, random_params, random_state, rel_err
+from conftest import central, chain_spec, random_params, random_state, rel_err
 from test_joints import drum_spec, every_law_spec, rigid_arm
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-
-
-def central(fun, x, step=1e-6):
-    """Central differences of ``fun`` at ``x``, one column per entry."""
-    f0 = fun(x)
-    out = np.empty((len(f0), len(x)))
-    for j in range(len(x)):
-        h = step * max(1.0, abs(x[j]))
-        xp, xm = x.copy(), x.copy()
-        xp[j] += h
-        xm[j] -= h
-        out[:, j] = (fun(xp) - fun(xm)) / (2 * h)
-    return out
 
 
 def matrix_err(a, b):
