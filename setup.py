@@ -13,10 +13,12 @@ import os
 from pathlib import Path
 
 from setuptools import Extension, setup
+from setuptools.command.build_ext import build_ext
 
 HERE = Path(__file__).parent.resolve()
 GENERATED = HERE / "generated"
 COMPILE_ARGS = ["-O2"]  # same as appell.extensions.COMPILE_ARGS; never -Ofast
+DERIVATIVE_ARGS = ["-O1"]  # same as appell.extensions.DERIVATIVE_ARGS: the units <model>_deriv<k>.c
 
 
 def preset_extensions():
@@ -61,4 +63,30 @@ def cython_extensions():
     return cythonize(exts, language_level=3, build_dir="build/cython")
 
 
-setup(ext_modules=preset_extensions() + cython_extensions())
+class BuildExt(build_ext):
+    """build_ext with the extensions built in parallel (one per core) and a preset's derivative
+    units (``<model>_deriv<k>.c``) compiled with :data:`DERIVATIVE_ARGS`, as appell.extensions
+    compiles them for a model built at run time."""
+
+    def finalize_options(self):
+        super().finalize_options()
+        if self.parallel is None:
+            self.parallel = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+    def build_extensions(self):
+        compile_sources = self.compiler.compile
+
+        def compile_split(sources, *args, **kwargs):
+            deriv = [s for s in sources if Path(s).stem.rsplit("_", 1)[-1].startswith("deriv")]
+            rest = [s for s in sources if s not in deriv]
+            objects = compile_sources(rest, *args, **kwargs) if rest else []
+            if deriv:
+                kwargs = dict(kwargs, extra_postargs=list(kwargs.get("extra_postargs") or []) + DERIVATIVE_ARGS)
+                objects += compile_sources(deriv, *args, **kwargs)
+            return objects
+
+        self.compiler.compile = compile_split
+        super().build_extensions()
+
+
+setup(ext_modules=preset_extensions() + cython_extensions(), cmdclass={"build_ext": BuildExt})

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import heapq
 import json
+import re
 import string
 from collections import Counter
 from dataclasses import dataclass, field
@@ -589,8 +590,17 @@ def sensitivity_functions(eom, prefix: str, names: dict, parameters, part_ops: i
     return out
 
 
+def _renamed_parts(e: EmittedFunction, old: str, new: str) -> EmittedFunction:
+    """``e`` with its part functions named ``<new>_<function>_part<k>`` instead of ``<old>_...``."""
+    if not e.parts or old == new:
+        return e
+    pattern = re.compile(rf"\b{re.escape(old)}_(\w+_part\d+)\b")
+    swap = lambda text: pattern.sub(rf"{new}_\1", text)  # noqa: E731
+    return EmittedFunction(e.name, swap(e.body), e.ops, [(n, swap(t)) for n, t in e.parts], e.nwork)
+
+
 def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None = None,
-         jacobian: bool = False, parameters=None) -> tuple[dict, dict]:
+         jacobian: bool = False, parameters=None, part_prefix: str | None = None) -> tuple[dict, dict]:
     """C source and header of ``eom``, and the translation units of its long functions' parts;
     returns ``(files, info)``.
 
@@ -599,7 +609,9 @@ def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None 
     ``part_ops`` overrides :data:`PART_OPS` (for measurements; 0 never cuts a function).
     ``jacobian`` adds the analytic derivatives (``id_jacobian`` and ``jacobian``); ``parameters``
     (runtime parameter names, with ``jacobian``; ``[]`` for none, then along the state only) adds the
-    derivatives along them (``id_tangent``, ``points_tangent``, ``sensitivity``).
+    derivatives along them (``id_tangent``, ``points_tangent``, ``sensitivity``). ``part_prefix``
+    (default ``module_name``) names the part functions: the plain library's name, so that a
+    library with the derivatives has the plain one's part files, text for text (compiled once).
     """
     import appell
 
@@ -621,6 +633,8 @@ def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None 
         for sfn, sem in sensitivity_functions(eom, prefix, names, parameters, part_ops):
             fns.append(sfn)
             emitted.append(sem)
+    part_prefix = part_prefix or prefix
+    emitted = [_renamed_parts(e, prefix, part_prefix) for e in emitted]
     parts = [emit_function(eom, fn, names, part_ops) for fn in functions(eom, prefix, True)] \
         if count_parts else []
     lay = eom.layout
@@ -651,7 +665,7 @@ def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None 
         "formulation": eom.formulation,
         "spec_hash": lay.topology_hash()[:16],
     }
-    units = _units(module_name, emitted)
+    units = _units(module_name, emitted, prefix)
     subs = dict(
         prefix=prefix,
         PREFIX=prefix.upper(),
@@ -701,7 +715,7 @@ def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None 
                           if jacobian else "NULL,\n    NULL,\n    NULL,"),
     )
     metadata["jacobian"] = bool(jacobian)
-    prototypes = [f"void {e.name}_part{k}({fn.params}, double *APPELL_RESTRICT w);"
+    prototypes = [f"void {part_prefix}{e.name[len(prefix):]}_part{k}({fn.params}, double *APPELL_RESTRICT w);"
                   for e, fn in zip(emitted, fns) for k in range(len(e.parts))]
     prelude = "\n" + _PART_MACROS + "\n\n/* the parts of the long functions, in " + ", ".join(units) + " */\n" \
         + "\n".join(prototypes) + "\n" if prototypes else ""
@@ -721,20 +735,34 @@ def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None 
     return files, {"ops": ops, "stamp": stamp, "units": len(units) + 1}
 
 
-def _units(module_name: str, emitted) -> dict:
-    """The part functions grouped, in order, into files of about :data:`UNIT_OPS` operations."""
-    groups, size = [], UNIT_OPS
+#: functions whose parts go into derivative units (``<module>_deriv<k>.c``), which
+#: :mod:`appell.extensions` compiles at ``-O1`` (:data:`appell.extensions.DERIVATIVE_ARGS`)
+DERIVATIVE_FUNCTIONS = ("id_jacobian", "points_jacobian", "id_tangent", "points_tangent")
+
+
+def _units(module_name: str, emitted, prefix: str) -> dict:
+    """The part functions grouped, in order, into files of about :data:`UNIT_OPS` operations.
+
+    A file holds the parts of one function only and names nothing of the library but the
+    parts, so the files of a function are the same text in every library of the model
+    (with or without the derivatives): :mod:`appell.extensions` compiles each text once.
+    The parts of :data:`DERIVATIVE_FUNCTIONS` go into ``<module>_deriv<k>.c``, the others
+    into ``<module>_part<k>.c``."""
+    groups = []
     for e in emitted:
+        size = UNIT_OPS
+        kind = "deriv" if e.name[len(prefix) + 1:] in DERIVATIVE_FUNCTIONS else "part"
         for n, text in e.parts:
-            if not groups or size + n > UNIT_OPS:
-                groups.append([])
+            if size + n > UNIT_OPS:
+                groups.append((kind, e.name[len(prefix) + 1:], []))
                 size = 0
-            groups[-1].append(text)
+            groups[-1][2].append(text)
             size += n
-    units = {}
-    for k, texts in enumerate(groups):
-        name = f"{module_name}_part{k}.c"
-        units[name] = (f"/* {name} -- generated by appell: parts of the long functions of {module_name}.c.\n"
+    units, count = {}, {"part": 0, "deriv": 0}
+    for kind, fname, texts in groups:
+        name = f"{module_name}_{kind}{count[kind]}.c"
+        count[kind] += 1
+        units[name] = (f"/* Parts of the function {fname} of a model generated by appell.\n"
                        " * Do not edit: regenerate with `python -m appell.codegen.regenerate` or `appell build`.\n */\n"
                        "#include <math.h>\n\n" + _PART_MACROS + "\n\n" + "\n".join(texts))
     return units

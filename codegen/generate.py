@@ -29,9 +29,10 @@ def derive(spec, formulation: str = "gibbs-appell"):
 
 
 def generate(spec, formulation, module_name, model_id, progress=None, count_parts=False, jacobian=False,
-             parameters=None):
+             parameters=None, part_prefix=None):
     """``(files, info)``: the sources of ``module_name`` and the timings and op counts; ``jacobian``
-    adds the analytic derivatives, ``parameters`` (runtime parameter names) the derivatives along them."""
+    adds the analytic derivatives, ``parameters`` (runtime parameter names) the derivatives along them;
+    ``part_prefix`` names the part functions (:func:`~appell.codegen.emit.emit`)."""
     say = progress or (lambda msg: None)
     t0 = time.perf_counter()
     say(f"deriving {spec.name} ({formulation}, {len(spec.links)} links) ...")
@@ -46,7 +47,8 @@ def generate(spec, formulation, module_name, model_id, progress=None, count_part
 
         raise NameNotFound(f"parameters: {unknown} are not runtime parameters of {spec.name!r} (its shape "
                            f"integrals are {[n for n in eom.param_names if '[' in n][:4]} ...)")
-    files, info = emit(eom, module_name, count_parts, jacobian=jacobian, parameters=parameters)
+    files, info = emit(eom, module_name, count_parts, jacobian=jacobian, parameters=parameters,
+                       part_prefix=part_prefix)
     t2 = time.perf_counter()
     say(f"emitted in {t2 - t1:.2f} s ({info['units']} C files, rhs {sum(info['ops']['rhs'].values())} ops)")
     info.update(derive_seconds=t1 - t0, emit_seconds=t2 - t1, eom=eom)

@@ -155,15 +155,54 @@ def test_newton_euler_and_4x4_formulations_give_the_same_jacobian():
     assert matrix_err(J[1], J[0]) < 1e-12 and matrix_err(J[2], J[0]) < 1e-12
 
 
-def test_a_model_built_without_derivatives_builds_them_on_first_use(build_model):
+def test_a_model_built_without_derivatives_builds_them_on_first_use(build_model, capsys):
     spec = chain_spec(["R", "P"], name="jac_lazy")
     model = appell.build(spec)
     x = np.array([0.3, 0.1, 0.5, -0.2])
     before = model.rhs(0.0, x)
+    capsys.readouterr()
     J = model.jacobian(0.0, x)
     assert model.has_jacobian and J.shape == (4, 4)
+    # the wait is not silent: a line when the build begins, one when it ends
+    err = capsys.readouterr().err
+    assert "building the analytic Jacobian (first use" in err and "built the analytic Jacobian in" in err
     assert np.array_equal(model.rhs(0.0, x), before)
     assert appell.build(spec).has_jacobian  # the library with derivatives serves later builds
+    capsys.readouterr()
+    model.jacobian(0.0, x)
+    assert capsys.readouterr().err == ""  # built: nothing more to say
+
+
+def test_the_derivatives_build_compiles_only_their_own_units(appell_cache, monkeypatch):
+    """The library with the derivatives has the plain library's part files, text for text, and
+    takes their objects from the plain build; its derivative units are compiled at -O1."""
+    import json
+
+    import appell.codegen.emit as emitter
+    from appell.extensions import COMPILE_ARGS, DERIVATIVE_ARGS
+
+    monkeypatch.setattr(emitter, "PART_OPS", 150)  # parts and units even in a small model
+    monkeypatch.setattr(emitter, "UNIT_OPS", 600)
+    spec = chain_spec(["RP", "R"], name="jac_units")
+    plain = appell.build(spec)
+    full = appell.build(spec, jacobian=True)
+    plain_dir, full_dir = Path(plain.module_file).parent, Path(full.module_file).parent
+    plain_units = {p.name.split("_part")[1]: p.read_text() for p in plain_dir.glob("*_part*.c")}
+    full_units = {p.name.split("_part")[1]: p.read_text() for p in full_dir.glob("*_part*.c")}
+    assert len(plain_units) >= 2 and plain_units == full_units
+    deriv = sorted(full_dir.glob("*_deriv*.c"))
+    assert deriv and not list(plain_dir.glob("*_deriv*.c"))
+    info = json.loads((full_dir / "build.json").read_text())
+    assert info["units_reused"] == len(plain_units)
+    log = (full_dir / "build.log").read_text().splitlines()
+    for unit in deriv:
+        line = next(ln for ln in log if f"-c {unit.name}" in ln)
+        assert f" {' '.join(DERIVATIVE_ARGS)} -fPIC " in line and COMPILE_ARGS[0] not in line.split(" -c ")[0]
+    line = next(ln for ln in log if f"-c {full_dir.name.split('-')[0]}.c" in ln)
+    assert f" {' '.join(COMPILE_ARGS)} -fPIC " in line
+    x = np.array([0.3, 0.1, -0.4, 0.2, -0.1, 0.3])
+    assert np.array_equal(full.rhs(0.0, x), plain.rhs(0.0, x))
+    assert matrix_err(full.jacobian(0.0, x), central(lambda y: full.rhs(0.0, y), x)) < 1e-6
 
 
 # -- linearisation --------------------------------------------------------------------------------------

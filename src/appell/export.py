@@ -2,7 +2,7 @@
 
 ``appell export SPEC --c DIR`` (or :func:`export_c`) writes into ``DIR``:
 
-* the model's generated C and header, with its analytic derivatives (``<model>.c``, ``<model>_part*.c``,
+* the model's generated C and header, with its analytic derivatives (``<model>.c``, ``<model>_part*.c``, ``<model>_deriv*.c``,
   ``<model>.h``);
 * ``appell_runtime.c/.h`` (the integrators rk4 and dopri5 and the profiles: the same file appell's
   Python drive runs) and ``appell_driver.c/.h`` (prescribed profiles, input profiles and PD/PID

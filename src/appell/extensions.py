@@ -53,6 +53,19 @@ __all__ = [
 #: Flags added to every compile. Never -Ofast / -ffast-math: the tests compare
 #: against reference values to round-off and rely on IEEE semantics.
 COMPILE_ARGS = ["-O2"]
+#: Flags of the derivative units (``<module>_deriv<k>.c``: the parts of the analytic derivatives)
+#: instead of :data:`COMPILE_ARGS`: ``-O1`` compiles them in 0.57x the CPU time of ``-O2`` for a
+#: Jacobian 6 % slower per call (flexible chain N = 2, benchmarks/results/jacobian_build.md); they
+#: are called once per Jacobian, not once per step.
+DERIVATIVE_ARGS = ["-O1"]
+_DERIVATIVE_UNIT = re.compile(r"_deriv\d+\.c\Z")
+#: where compiled part units are kept by the hash of their text (cache_dir() / OBJECTS)
+OBJECTS = "objects"
+
+
+def unit_args(name: str) -> list[str]:
+    """The optimisation flags of the translation unit ``name``."""
+    return list(DERIVATIVE_ARGS if _DERIVATIVE_UNIT.search(name) else COMPILE_ARGS)
 
 # Within one process every loaded library is kept here by (module_name, key).
 _LOADED: dict[tuple[str, str], object] = {}
@@ -127,6 +140,7 @@ def build_key(sources: dict[str, str]) -> str:
     payload = {
         "sources": sorted([str(name), str(text)] for name, text in sources.items()),
         "compile_args": list(COMPILE_ARGS),
+        "derivative_args": list(DERIVATIVE_ARGS),
         "versions": tool_versions(),
     }
     blob = json.dumps(payload, sort_keys=True, ensure_ascii=False).encode("utf-8")
@@ -267,16 +281,27 @@ def _build_into(tmp: Path, module_name: str, sources: dict[str, str], key: str, 
     units = sorted(n for n in sources if n.endswith(".c"))
     # the largest units first, so the parallel compile ends together
     order = sorted(units, key=lambda n: (-len(sources[n]), n))
-    flags = [*COMPILE_ARGS, "-fPIC", "-I", str(tmp)]
-    done, logs, lock = [0], {}, threading.Lock()
+    done, logs, lock, reused = [0], {}, threading.Lock(), [0]
+    objects = tmp.parent / OBJECTS
 
     def compile_unit(name):
-        log = _run([*cc, *flags, "-c", name, "-o", f"{_OBJ_DIR}/{name[:-2]}.o"], tmp, f"compiling {name}",
-                   module_name)
+        flags = [*unit_args(name), "-fPIC"]
+        obj = objdir / f"{name[:-2]}.o"
+        stored = _stored_object(objects, cc, flags, sources[name])
+        if stored is not None and stored.is_file():
+            shutil.copyfile(stored, obj)
+            log, what = f"{name}: the object compiled before ({stored.name})\n", "reused"
+        else:
+            log = _run([*cc, *flags, "-I", str(tmp), "-c", name, "-o", f"{_OBJ_DIR}/{name[:-2]}.o"], tmp,
+                       f"compiling {name}", module_name)
+            what = "compiled"
+            if stored is not None:
+                _store_object(obj, stored)
         with lock:
             done[0] += 1
+            reused[0] += what == "reused"
             logs[name] = log
-            say(f"compiled {done[0]}/{len(units)} units ({time.perf_counter() - start:.1f} s)")
+            say(f"{what} {done[0]}/{len(units)} units ({time.perf_counter() - start:.1f} s)")
 
     jobs = max(1, min(jobs, len(units)))
     if jobs == 1:
@@ -302,6 +327,7 @@ def _build_into(tmp: Path, module_name: str, sources: dict[str, str], key: str, 
         "library": library.name,
         "library_sha256": digest,
         "jobs": jobs,
+        "units_reused": reused[0],
         "seconds": round(seconds, 3),
         "compile_seconds": round(compiled_at - start, 3),
         "built": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
@@ -310,6 +336,28 @@ def _build_into(tmp: Path, module_name: str, sources: dict[str, str], key: str, 
     (tmp / "build.log").write_text("".join(logs[n] for n in units) + link, encoding="utf-8")
     (tmp / _COMPLETE).write_text(f"{key}\n{digest}\n", encoding="utf-8")
     return info
+
+
+def _stored_object(objects: Path, cc: list, flags: list, text: str) -> Path | None:
+    """Where the object of the self-contained unit ``text`` (it includes system headers only:
+    the part files of the emitter) compiled with ``flags`` is kept, or None for a unit that
+    includes a file of its own build (the model's main file). The name is the hash of the text,
+    the flags and the compiler's identity, so an object serves only the same compile."""
+    if '#include "' in text:
+        return None
+    blob = json.dumps([text, flags, tool_versions()], sort_keys=True).encode("utf-8")
+    return objects / f"{hashlib.sha256(blob).hexdigest()[:40]}.o"
+
+
+def _store_object(obj: Path, stored: Path) -> None:
+    """Keep ``obj`` at ``stored`` (atomically; a read-only cache keeps nothing)."""
+    try:
+        stored.parent.mkdir(exist_ok=True)
+        tmp = stored.with_suffix(f".{os.getpid()}-{threading.get_ident()}.tmp")
+        shutil.copyfile(obj, tmp)
+        os.replace(tmp, stored)
+    except OSError:
+        pass
 
 
 def compile_library(module_name: str, sources: dict[str, str], *, progress: Callable[[str], None] | None = None,

@@ -188,8 +188,11 @@ def generate_sources(spec, formulation: str = "gibbs-appell", progress=None, cou
 
     parameters = check_parameters(spec, parameters)
     jacobian = jacobian or parameters is not None
+    # the part functions take the plain library's name, so libraries with and without the
+    # derivatives share the part files of the plain functions (each compiled once, extensions)
     return generate(spec, formulation, module_name(spec, formulation, jacobian, parameters),
-                    model_id(spec, formulation, jacobian, parameters), progress, count_parts, jacobian, parameters)
+                    model_id(spec, formulation, jacobian, parameters), progress, count_parts, jacobian, parameters,
+                    part_prefix=module_name(spec, formulation))
 
 
 #: what ``formulation="auto"`` chooses between: the one of fewer rhs operations
@@ -344,6 +347,26 @@ def compute_shape_values(spec, names) -> dict:
     from .shapes import shape_param_value
 
     return {n: shape_param_value(spec, n) for n in names}
+
+
+class _FirstUse:
+    """The progress of a build that a first use starts (``model.jacobian``, ``radau5``, ...)
+    where the caller asked for none: two lines on stderr, when the build begins and when it
+    ends, so a wait of seconds to minutes is never silent. Nothing when the library is cached."""
+
+    def __init__(self, what: str):
+        self.what, self.start = what, None
+
+    def __call__(self, message: str) -> None:
+        import time
+
+        if self.start is None:
+            self.start = time.perf_counter()
+            print(f"appell: building {self.what} (first use; compiled once, then cached) ...", file=sys.stderr,
+                  flush=True)
+        elif message.startswith("compiled and linked"):
+            print(f"appell: built {self.what} in {time.perf_counter() - self.start:.1f} s", file=sys.stderr,
+                  flush=True)
 
 
 def _rebuild(spec_dict, formulation, jacobian, parameters=None):
@@ -689,7 +712,7 @@ class Model:
         have = self.sensitivity_params
         if have is None or not set(wanted) <= set(have):
             full = build(self.spec, self.formulation, parameters=sorted(set(wanted) | set(have or ())),
-                         progress=progress, jobs=jobs)
+                         progress=progress or _FirstUse(f"the derivatives along {', '.join(wanted)}"), jobs=jobs)
             self._c, self.ops, self.module_file = full._c, full.ops, full.module_file
             self._open_loop = None
         return self._c
@@ -734,7 +757,8 @@ class Model:
         """The compiled library with the analytic derivatives, built (once, cached) if this model's has
         none; the model then uses it for everything. Returns the library (``appell._model.Compiled``)."""
         if not self._c.HAS_JACOBIAN:
-            full = build(self.spec, self.formulation, jacobian=True, progress=progress, jobs=jobs)
+            full = build(self.spec, self.formulation, jacobian=True,
+                         progress=progress or _FirstUse("the analytic Jacobian"), jobs=jobs)
             self._c, self.ops, self.module_file = full._c, full.ops, full.module_file
             self._open_loop = None
         return self._c
