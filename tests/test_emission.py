@@ -86,3 +86,52 @@ def test_cut_and_whole_agree_to_round_off(pair):
             va, vb = fn(a), fn(b)
             assert np.all(np.isfinite(va))
             np.testing.assert_allclose(vb, va, rtol=1e-11, atol=1e-11 * max(1.0, np.abs(va).max()))
+
+
+def test_block_cse_of_the_derivatives_changes_no_number():
+    """The derivative functions are CSE'd block by block (emit.DERIVATIVE_CSE_BLOCK); a small block
+    (many blocks, temporaries renamed apart) gives the same numbers as one CSE over the whole."""
+    import math
+
+    import symengine as se
+
+    from appell.codegen.derivatives import forward_derivatives
+
+    small = {**SPEC, "name": "emission_blocks", "link": [SPEC["link"][0], {**SPEC["link"][1], "modes": 1, "tail": "rigid"}]}
+    eom = derive(appell.Spec.from_dict(small))
+    s = eom.symbols
+    nq = len(s.q)
+    defs, jac = forward_derivatives(eom, eom.inverse_dynamics[:nq], list(s.q) + list(s.qd))
+    exprs = [e for _, e in defs] + [e for row in jac for e in row]
+    rng = np.random.default_rng(3)
+    inputs = {sym.name: float(v) for sym, v in zip(
+        [*s.q, *s.qd, *s.qdd, *s.pr, *s.u, *s.params, s.t],
+        rng.uniform(0.2, 1.0, 3 * nq + len(s.pr) + len(s.u) + len(s.params) + 1))}
+    functions = {"sin": math.sin, "cos": math.cos, "sqrt": math.sqrt, "exp": math.exp, "log": math.log,
+                 "sign": np.sign, "abs": abs, "min": min, "max": max, "tanh": math.tanh, "atan2": math.atan2}
+
+    def evaluate(reps, reduced):
+        """The outputs, each intermediate (CSE temporary or definition) evaluated after those it uses."""
+        pending = {sym.name: e for sym, e in reps}
+        pending.update((sym.name, e) for (sym, _), e in zip(defs, reduced))
+        env = dict(functions, **inputs)
+        for name in list(pending):
+            stack = [name]
+            while stack:
+                top = stack[-1]
+                if top in env:
+                    stack.pop()
+                    continue
+                missing = [f.name for f in pending[top].free_symbols if f.name not in env]
+                if missing:
+                    stack += missing
+                else:
+                    env[top] = eval(str(pending[top]), {}, env)
+                    stack.pop()
+        return [eval(str(e), {}, env) for e in reduced[len(defs):]]
+
+    whole = evaluate(*emitter._cse(exprs, None))
+    blocks = emitter._cse(exprs, 60)
+    assert len(exprs) > 5 * 60 and any(sym.name.startswith("_cse3_") for sym, _ in blocks[0])
+    cut = evaluate(*blocks)
+    assert np.allclose(cut, whole, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(whole).max()))

@@ -347,6 +347,31 @@ def _fmi_headers() -> Path:
     return path
 
 
+def _compile_shared(prog, include, sources, library, objects) -> None:
+    """Compile ``sources`` (one compiler process per file, as many at once as there are cores; each
+    file with the flags a model build gives it, :func:`appell.extensions.unit_args`) and link them
+    into the shared ``library``."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from .extensions import default_jobs, unit_args
+
+    objects.mkdir()
+
+    def run(cmd):
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode:
+            raise AppellError(f"export --fmu: compiling the FMU failed:\n{proc.stderr[-2000:]}")
+
+    def one(c):
+        obj = objects / f"{c.stem}.o"
+        run([prog, *unit_args(c.name), "-fPIC", "-I", str(include), "-c", str(c), "-o", str(obj)])
+        return obj
+
+    with ThreadPoolExecutor(max(1, min(default_jobs(), len(sources)))) as pool:
+        built = list(pool.map(one, sources))
+    run([prog, "-shared", "-o", str(library), *map(str, built), "-lm"])
+
+
 def _platform_dir() -> str:
     system = {"Linux": "linux", "Darwin": "darwin", "Windows": "win"}.get(platform.system(), "linux")
     return f"{system}{64 if platform.architecture()[0] == '64bit' else 32}"
@@ -455,11 +480,7 @@ def export_fmu(model, path, force=False, progress=None) -> Path:
         binaries = Path(tmp) / "binaries" / _platform_dir()
         binaries.mkdir(parents=True)
         library = binaries / f"{module}.so"
-        cmd = [prog, "-shared", "-fPIC", "-O2", "-I", str(src), "-o", str(library)] + \
-            [str(p) for p in sorted(src.glob("*.c"))] + ["-lm"]
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        if proc.returncode:
-            raise AppellError(f"export --fmu: compiling the FMU failed:\n{proc.stderr[-2000:]}")
+        _compile_shared(prog, src, sorted(src.glob("*.c")), library, Path(tmp) / "objects")
         description = _description(model, module, guid, drive_nz, inputs, outputs)
         partial = path.with_suffix(".fmu.tmp")
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
