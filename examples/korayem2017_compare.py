@@ -27,6 +27,7 @@ Six topologies compile once each (flexible ones take about a minute); set
 from __future__ import annotations
 
 import copy
+import os
 import time
 import timeit
 from pathlib import Path
@@ -42,7 +43,9 @@ import appell
 
 HERE = Path(__file__).resolve().parent
 SPEC = HERE / "korayem2017_two_link.toml"
-DOCS = HERE.parent / "docs"
+# where the figure and table go: docs/ of the checkout, or APPELL_EXAMPLES_OUT (the docs build
+# sets it, so that running the gallery leaves the committed copies alone)
+DOCS = Path(os.environ.get("APPELL_EXAMPLES_OUT", HERE.parent / "docs"))
 BEAMS = ("rigid", "euler-bernoulli", "timoshenko")
 FLEXIBLE_ONLY = ("modes", "tail", "rotary_inertia", "stiffening", "damping")
 
@@ -312,8 +315,7 @@ def plot(runs: dict, path: Path) -> None:
         fontsize=11,
     )
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    fig.savefig(path, dpi=110)  # left open: the docs gallery shows it
 
 
 if __name__ == "__main__":

@@ -13,6 +13,7 @@ peak front-tip deflection ``max_t sqrt(v_tip^2 + w_tip^2)`` as a heat map:
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
@@ -25,7 +26,9 @@ import numpy as np
 import appell
 
 HERE = Path(__file__).resolve().parent
-DOCS = HERE.parent / "docs"
+# where the figure and table go: docs/ of the checkout, or APPELL_EXAMPLES_OUT (the docs build
+# sets it, so that running the gallery leaves the committed copies alone)
+DOCS = Path(os.environ.get("APPELL_EXAMPLES_OUT", HERE.parent / "docs"))
 PAYLOADS = np.linspace(0.0, 0.5, 11)  # kg
 MODULI = np.linspace(5e10, 9e10, 9)  # Pa
 
