@@ -102,6 +102,7 @@ sphinx_gallery_conf = {
     "image_scrapers": ("matplotlib",),
     "matplotlib_animations": False,
     "reset_modules": ("matplotlib",),
+    "reset_argv": "appell_docs.gallery_argv",  # no arguments, and the script's __file__ (see there)
     "capture_repr": ("_repr_html_", "__repr__"),
     "min_reported_time": 1,
 }
@@ -109,6 +110,8 @@ sphinx_gallery_conf = {
 # --- HTML ------------------------------------------------------------------------------------------
 html_theme = "pydata_sphinx_theme"
 html_title = "appell"
+html_logo = "_static/appell.svg"
+html_favicon = "_static/appell.svg"
 html_static_path = ["_static"]
 html_css_files = ["appell.css"]
 html_theme_options = {
@@ -120,6 +123,7 @@ html_theme_options = {
     "footer_end": ["sphinx-version"],
     "secondary_sidebar_items": ["page-toc"],
 }
+html_context = {"default_mode": "light"}
 html_sidebars = {"index": [], "start": []}
 html_show_sourcelink = False
 pygments_style = "sphinx"
@@ -165,7 +169,7 @@ def _title_untitled_examples(app, docname, source):
     if len(rest) >= 2 and set(lines[rest[1]].strip()) <= set("=-~^*#+") and lines[rest[1]].strip():
         return  # the docstring has its own title
     first = lines[rest[0]].strip() if rest else docname.rsplit("/", 1)[-1]
-    title = first.split(": ")[0].split(". ")[0].rstrip(".")  # the first clause of the first line
+    title = first.split(": ")[0].rstrip(".")  # the first clause of the first line
     source[0] = "\n".join(lines[: label + 1] + ["", title, "=" * len(title), ""] + lines[label + 1:])
 
 

@@ -9,6 +9,7 @@ missing site is a failure: CI must exercise them.
 
 from __future__ import annotations
 
+import argparse
 import functools
 import http.server
 import os
@@ -69,8 +70,8 @@ def _parse(path: Path) -> _Refs:
 
 
 def test_every_internal_link_and_anchor_of_the_site_resolves(site):
-    pages = sorted(site.rglob("*.html"))
-    assert len(pages) > 30
+    pages = sorted(p for p in site.rglob("*.html") if p.relative_to(site).parts[0] not in ("_static", "_sources"))
+    assert len(pages) > 30  # the site's pages, not the theme's templates under _static
     broken = []
     for page in pages:
         for ref in _parse(page).refs:
@@ -119,32 +120,38 @@ def test_the_cli_page_documents_every_command_of_the_parser(site):
 
     ap = parser()
     (sub,) = [a for a in ap._actions if a.__class__.__name__ == "_SubParsersAction"]
-    text = (site / "reference" / "cli.html").read_text(encoding="utf-8")
+    page = site / "reference" / "cli.html"
+    ids = _parse(page).ids
+    text = re.sub(r"<[^>]+>", "", page.read_text(encoding="utf-8"))
     for name, command in sub.choices.items():
-        assert f"appell {name}" in text, name
+        assert f"appell-{name}" in ids, name
         for action in command._actions:
+            if isinstance(action, argparse._HelpAction):
+                continue  # sphinx-argparse leaves -h out
             for option in action.option_strings:
                 assert option in text, (name, option)
 
 
 def test_the_gallery_ran_every_example_it_runs(site):
-    sys_path = str(ROOT / "docs")
-    import importlib.util
+    """Every examples/*.py has a gallery page; every one the build runs (all but docs/conf.py's
+    LONG_EXAMPLES) shows its output or a figure."""
+    import ast
 
-    spec = importlib.util.spec_from_file_location("_docs_conf_patterns", ROOT / "docs" / "conf.py")
-    text = (ROOT / "docs" / "conf.py").read_text(encoding="utf-8")
-    long_examples = set(re.findall(r'^\s+"(\w+\.py)",', text.split("LONG_EXAMPLES = {")[1].split("}")[0], re.M))
-    assert spec is not None and sys_path
-    for script in sorted((ROOT / "examples").glob("*.py")):
+    tree = ast.parse((ROOT / "docs" / "conf.py").read_text(encoding="utf-8"))
+    (long_examples,) = [ast.literal_eval(node.value) for node in tree.body if isinstance(node, ast.Assign)
+                        and any(getattr(t, "id", None) == "LONG_EXAMPLES" for t in node.targets)]
+    assert long_examples <= {p.name for p in (ROOT / "examples").glob("*.py")}
+    scripts = sorted((ROOT / "examples").glob("*.py"))
+    for script in scripts:
         page = site / "auto_examples" / (script.stem + ".html")
         assert page.is_file(), f"{script.name} is not in the gallery"
-        html = page.read_text(encoding="utf-8")
         if script.name in long_examples:
             continue
+        html = page.read_text(encoding="utf-8")
         ran = "sphx-glr-script-out" in html or "sphx-glr-single-img" in html or "sphx-glr-multi-img" in html
         assert ran, f"{script.name} did not run in the gallery (no output, no figure)"
     index = (site / "auto_examples" / "index.html").read_text(encoding="utf-8")
-    assert index.count("sphx-glr-thumbcontainer") >= len(list((ROOT / "examples").glob("*.py")))
+    assert index.count("sphx-glr-thumbcontainer") >= len(scripts)
 
 
 class _Quiet(http.server.SimpleHTTPRequestHandler):
@@ -179,6 +186,8 @@ def test_the_pages_load_in_headless_chromium_with_equations_and_search(served):
         page.on("console", lambda msg: errors.append(f"{page.url}: {msg.text}") if msg.type == "error" else None)
         page.on("pageerror", lambda exc: errors.append(f"{page.url}: {exc}"))
         page.on("requestfailed", lambda req: errors.append(f"{page.url}: failed to load {req.url}"))
+        # a resource the page asks for and the site does not have
+        page.on("response", lambda r: errors.append(f"{page.url}: {r.status} {r.url}") if r.status >= 400 else None)
         for name in pages:
             page.goto(served + name)
             page.wait_for_load_state("networkidle")

@@ -42,8 +42,6 @@ def api_lines() -> list[str]:
             lines += [title, "-" * len(title), "", f".. {kind}:: {target}"]
             if kind == "autoclass":
                 lines += ["   :members:", "   :show-inheritance:"]
-            if kind == "autoexception" or obj.__module__ + "." + obj.__qualname__ != target:
-                lines += ["   :no-index:"] if kind == "autoexception" else []
             lines.append("")
     return [line for line in lines if line is not None]
 
@@ -80,3 +78,13 @@ def setup(app):
     app.add_directive("appell-api", AppellApi)
     app.add_directive("generated-header", GeneratedHeader)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
+
+
+def gallery_argv(gallery_conf, script_vars) -> list[str]:
+    """sphinx-gallery's ``reset_argv`` hook, used to give each example its ``__file__``.
+
+    The scripts of ``examples/`` are meant to be run as ``python examples/NAME.py`` and find their
+    specs beside them with ``Path(__file__).parent``; sphinx-gallery runs them without ``__file__``.
+    This hook runs after it has made the example's globals and before the first line executes."""
+    script_vars["example_globals"]["__file__"] = str(script_vars["src_file"])
+    return []
