@@ -38,5 +38,5 @@ fig.tight_layout()
 # The same motion as a GIF
 # ------------------------
 gif = Path(tempfile.mkdtemp(prefix="appell-anim-")) / "fig2.gif"
-result.animate(gif, exaggerate=20.0, frames=40)
-print(f"{gif.name}: {gif.stat().st_size / 1024:.0f} kB, 40 frames")
+result.animate(gif, exaggerate=20.0, frames=24)
+print(f"{gif.name}: {gif.stat().st_size / 1024:.0f} kB, 24 frames")

@@ -32,11 +32,11 @@ def api_lines() -> list[str]:
         obj = getattr(appell, name)
         target = f"appell.{name}"
         if isinstance(obj, types.ModuleType):
-            title = f"``appell.{name}``"
+            title = f"appell.{name}"
             lines += [title, "-" * len(title), "", f".. automodule:: {obj.__name__}", "   :members:",
                       "   :no-index:" if obj.__name__ != target else "", ""]
         else:
-            title = f"``appell.{name}``"
+            title = f"appell.{name}"
             kind = "autoexception" if inspect.isclass(obj) and issubclass(obj, BaseException) else (
                 "autoclass" if inspect.isclass(obj) else "autofunction")
             lines += [title, "-" * len(title), "", f".. {kind}:: {target}"]
