@@ -26,7 +26,7 @@ DOCS = {
     ("spec-simulate", "rtol"): "Relative tolerance of an adaptive method.",
     ("spec-simulate", "atol"): "Absolute tolerance of an adaptive method.",
     ("spec-simulate", "dt"): "Fixed step of ``rk4``, s.",
-    ("spec-simulate", "samples"): "Number of output times, evenly spaced over the run.",
+    ("spec-simulate", "samples"): "Number of output samples of the run.",
     # [[link]]
     ("spec-link", "name"): "Link name; prefixes its coordinates (``<link>.q``, ``<link>.eta``), points and "
                            "parameters. Unique in the spec.",
@@ -97,8 +97,8 @@ DOCS = {
     ("spec-link-section", "Iy"): "Second moment about local y, m⁴: bends the beam in local z (``w``).",
     ("spec-link-section", "Iz"): "Second moment about local z, m⁴: bends the beam in local y (``v``).",
     ("spec-link-payload", "mass"): "Mass, kg.",
-    ("spec-link-payload", "inertia"): "Inertia tensor entries about the payload's centre (at the tip), kg m².",
-    ("spec-link-tip-load", "force"): "Force, N, in the tip frame.",
+    ("spec-link-payload", "inertia"): "Inertia tensor entries as for a body, kg m², in the tip frame.",
+    ("spec-link-tip-load", "force"): "Force, N, at the tip frame's origin, in the tip frame (it turns with the link).",
     ("spec-link-tip-load", "moment"): "Moment, N m, in the tip frame.",
     ("spec-link-damping", "kelvin_voigt"): "Kelvin–Voigt coefficient, s: scales the strain-rate terms of the "
                                            "strain energy.",
