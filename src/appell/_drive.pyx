@@ -149,7 +149,8 @@ cdef class Drive:
     cdef sens_fn sens  # NULL without parameter derivatives
     cdef readonly int ns  # forward sensitivities integrated with the state (0: none)
     cdef int nsp
-    cdef double[::1] sdp, sjx
+    cdef bint has_sdu  # the sensitivities have directions in the inputs u as well (sdu)
+    cdef double[::1] sdp, sdu, sjx
     cdef double[::1] dudx, dudz, jx, minv, gid, mr
     cdef readonly long njev  # Jacobian evaluations so far
     cdef public object partial  # (t, s) computed before a C integrator failed
@@ -196,6 +197,8 @@ cdef class Drive:
             self.sens = <sens_fn>PyCapsule_GetPointer(capsules["sensitivity"], b"appell.sensitivity")
         self.ns, self.nsp = 0, 0
         self.sdp = np.zeros(1)
+        self.sdu = np.zeros(1)
+        self.has_sdu = False
         self.sjx = np.zeros(1)
         self.nq, self.npr = nq, npr
         self.p = np.ascontiguousarray(p, dtype=float)
@@ -543,13 +546,15 @@ cdef class Drive:
                 J[(nx + self.zslot[k]) * n + self.measure[k]] = -1.0
         return 0
 
-    def set_sensitivities(self, seeds):
+    def set_sensitivities(self, seeds, input_seeds=None):
         """Integrate ``ns`` forward sensitivities with the state from now on: ``seeds`` (ns x n_built) are
         the directions in the model's built parameters (rows of zeros for sensitivities to the initial
         state); the integrators then step ``[x, S]`` with ``S`` (ns rows of 2 nq) and
-        ``S' = (d f / d x) S + (d f / d p) seed``. ``None`` turns them off."""
+        ``S' = (d f / d x) S + (d f / d p) seed + (d f / d u) input_seed``. ``input_seeds`` (ns x nq, or
+        None for none) are directions in the generalised forces on the free coordinates, added to the
+        inputs: the sensitivity to a constant extra force. ``None`` turns them off."""
         if seeds is None:
-            self.ns, self.nsp = 0, 0
+            self.ns, self.nsp, self.has_sdu = 0, 0, False
             return
         if self.sens == NULL:
             raise AttributeError("this drive's model library has no parameter derivatives; call "
@@ -560,6 +565,13 @@ cdef class Drive:
         a = np.ascontiguousarray(seeds, dtype=float)
         if a.ndim != 2:
             raise ValueError(f"seeds: expected a 2-d array, got shape {a.shape}")
+        if input_seeds is not None:
+            b = np.ascontiguousarray(input_seeds, dtype=float)
+            if b.shape != (a.shape[0], self.nq):
+                raise ValueError(f"input_seeds: expected shape ({a.shape[0]}, {self.nq}) (one row per seed, "
+                                 f"over the free coordinates), got {b.shape}")
+            self.sdu = np.append(b.ravel(), 0.0)
+        self.has_sdu = input_seeds is not None
         self.sdp = np.append(a.ravel(), 0.0)
         self.ns, self.nsp = a.shape[0], a.shape[1]
         self.sjx = np.zeros(4 * self.nq * self.nq + 1)
@@ -571,7 +583,8 @@ cdef class Drive:
         rc = self._inputs_c(t, s, s + 2 * nq)
         if rc:
             return rc
-        rc = self.sens(t, s, &self.pr[0], &self.p[0], &self.u[0], self.ns, s + 2 * nq, &self.sdp[0], NULL, o,
+        rc = self.sens(t, s, &self.pr[0], &self.p[0], &self.u[0], self.ns, s + 2 * nq, &self.sdp[0],
+                       &self.sdu[0] if self.has_sdu else NULL, o,
                        o + 2 * nq)
         self.nfev += 1
         if self.max_nfev and self.nfev > self.max_nfev:

@@ -157,7 +157,9 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method=None, *, contro
     floor, mass matrix no longer positive definite) raises :class:`~appell.IntegrationError`
     naming the time, with the result up to then in its ``.result`` (C integrators).
 
-    ``sensitivities`` (names of runtime parameters, and ``"x0"`` for the initial state) integrates
+    ``sensitivities`` (names of runtime parameters, ``"x0"`` for the initial state, and
+    ``"u:<coordinate>"`` for a constant generalised force added to the input of a free coordinate of
+    ``model.q_names`` over the run, as a multiple-shooting interval with a held input needs) integrates
     the forward sensitivities ``S = dx/dp`` with the state, in ``dopri5`` or ``radau5``, open loop:
     the variational equations ``S' = (df/dx) S + df/dp`` from the model's compiled derivatives
     (:meth:`~appell.Model.build_sensitivities` compiles them on first use, once), stepped together
@@ -231,7 +233,7 @@ def simulate(model, t_span, x0=None, p=None, inputs=None, method=None, *, contro
     nplain = len(x0)
     if sens is not None:
         try:
-            drive.set_sensitivities(sens["seeds"])
+            drive.set_sensitivities(sens["seeds"], sens["input_seeds"])
         except ValueError as exc:
             raise AppellError(f"sensitivities: {exc}") from None
         x0 = np.concatenate([x0, sens["S0"].ravel()])
@@ -308,18 +310,34 @@ def _sensitivity_setup(model, sensitivities, method, inputs, controllers, pvec, 
     names = list(sensitivities)
     if len(set(names)) != len(names):
         raise AppellError(f"sensitivities: {names} names one twice; name each once")
-    params = [n for n in names if n != "x0"]
+    forces = [n for n in names if n.startswith("u:")]
+    params = [n for n in names if n != "x0" and n not in forces]
     unknown = [n for n in params if n not in model.param_names]
     if unknown:
         raise AppellError(f"sensitivities: {unknown} are not runtime parameters of {model.name!r} (see "
-                          "model.param_names) nor 'x0' (the initial state)")
+                          "model.param_names) nor 'x0' (the initial state) nor 'u:<coordinate>' (a constant "
+                          "extra generalised force on a free coordinate)")
+    bad = [n for n in forces if n[2:] not in model.q_names]
+    if bad:
+        raise AppellError(f"sensitivities: {bad} name no free coordinate; 'u:' takes one of model.q_names "
+                          f"{model.q_names}")
     model.build_sensitivities(params, progress=progress)
-    nx = len(model.x_names)
+    nx, nq = len(model.x_names), len(model.q_names)
     built = list(model.sensitivity_params)
-    columns, seeds, s0, scale = {}, [], [], []
+    columns, seeds, s0, scale, useeds = {}, [], [], [], []
     for n in names:
         row = np.zeros(len(built))
+        urow = np.zeros(nq)
+        if n in forces:  # d x / d (a constant force added to the coordinate's input over the run)
+            columns[n] = len(seeds)
+            urow[model.q_names.index(n[2:])] = 1.0
+            seeds.append(row)
+            useeds.append(urow)
+            s0.append(np.zeros(nx))
+            scale.append(1.0)
+            continue
         if n == "x0":
+            useeds += [urow] * nx
             columns[n] = slice(len(seeds), len(seeds) + nx)
             seeds += [row] * nx
             s0 += list(np.eye(nx))
@@ -328,6 +346,7 @@ def _sensitivity_setup(model, sensitivities, method, inputs, controllers, pvec, 
             columns[n] = len(seeds)
             row[built.index(n)] = 1.0
             seeds.append(row)
+            useeds.append(urow)
             s0.append(np.zeros(nx))
             value = abs(pvec[model.param_names.index(n)])
             scale.append(value if value > 0 else 1.0)
@@ -339,6 +358,7 @@ def _sensitivity_setup(model, sensitivities, method, inputs, controllers, pvec, 
         return (np.broadcast_to(base, (nx,))[None, :] / scale[:, None]).ravel()
 
     return {"columns": columns, "seeds": np.array(seeds).reshape(len(seeds), len(built)),
+            "input_seeds": np.array(useeds).reshape(len(seeds), nq) if forces else None,
             "S0": np.array(s0).reshape(len(seeds), nx), "atol": atol}
 
 

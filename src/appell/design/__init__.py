@@ -9,7 +9,11 @@ rest of appell imports them (the arrows go one way):
   intervals;
 - :mod:`appell.design.casadi_bridge` -- ``model.to_casadi()``: the compiled rhs and its
   analytic Jacobians as a :class:`casadi.Function`, for optimal control with IPOPT
-  (needs the ``casadi`` extra).
+  (needs the ``casadi`` extra);
+- :mod:`appell.design.shooting` -- direct multiple shooting with appell's own C integrator: one
+  interval as a :class:`casadi.Function` ``F(x0, u) -> x1`` whose Jacobian is the run's forward
+  sensitivities, and :func:`piecewise_constant` to replay the optimal held inputs in
+  :func:`appell.simulate`.
 
 The derivatives they stand on are compiled C: ``build(spec, parameters=[...])``
 emits ``d x_dot / d p`` by forward differentiation through the same recursion as
@@ -19,5 +23,6 @@ variational equations with the state.
 
 from .casadi_bridge import to_casadi
 from .fit import FitResult, fit, read_data
+from .shooting import piecewise_constant, shooting_step
 
-__all__ = ["FitResult", "fit", "read_data", "to_casadi"]
+__all__ = ["FitResult", "fit", "piecewise_constant", "read_data", "shooting_step", "to_casadi"]

@@ -1,0 +1,177 @@
+"""Direct multiple shooting with appell's own integrator: one shooting interval as a :class:`casadi.Function`.
+
+:func:`shooting_step` returns ``F(x0, u) -> x1``: the state at the end of an interval of length ``h``
+that starts at ``x0`` with the generalised forces ``u`` on the free coordinates (``model.q_names``)
+held constant, integrated by the C ``dopri5`` (or ``radau5``) of :func:`appell.simulate` at the
+tolerances given. Its Jacobian ``[dx1/dx0, dx1/du]`` is a second function that integrates the forward
+sensitivities with the state (``simulate(..., sensitivities=["x0", "u:<coordinate>", ...])``, the
+variational equations from the compiled ``d x_dot / d x`` and ``d x_dot / d u``), so IPOPT gets the
+derivatives of the very map it constrains, to the integrator's tolerance, with no finite differences.
+Second derivatives are left to IPOPT's quasi-Newton approximation
+(``hessian_approximation = "limited-memory"``).
+
+The pattern with :class:`casadi.Opti` (as ``examples/design_rest_to_rest.py`` runs it)::
+
+    F = shooting_step(model, T / N)
+    opti = casadi.Opti()
+    X = opti.variable(nx, N + 1)          # the state at the N + 1 nodes
+    U = opti.variable(nq, N)              # the held inputs of the N intervals
+    opti.subject_to(X[:, 0] == x_start)
+    for k in range(N):                    # the shooting gaps closed
+        opti.subject_to(X[:, k + 1] == F(X[:, k], U[:, k]))
+    opti.subject_to(...)                  # goal, input bounds
+    opti.minimize(cost(X[:, N]))
+    opti.solver("ipopt", {"ipopt.hessian_approximation": "limited-memory"})
+
+The optimal inputs replay through :func:`appell.simulate` with :func:`piecewise_constant`.
+
+A run with ``h`` starting at ``t0`` serves every interval of a model with no prescribed coordinates
+(the equations do not depend on time then); with prescribed coordinates make one function per
+interval (``t0 = k h``). The spec's input profiles are replaced by ``u``; controllers are left out
+(open loop), as the sensitivities require.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import AppellError
+from ..simulate import simulate
+from .casadi_bridge import _casadi
+
+
+def piecewise_constant(model, t_grid, U):
+    """``inputs`` for :func:`appell.simulate`: the generalised forces ``U`` (nq x N, over
+    ``model.q_names``) held on the N intervals of ``t_grid`` (N + 1 ascending times) and the last
+    value after the end."""
+    t_grid = np.asarray(t_grid, dtype=float)
+    U = np.atleast_2d(np.asarray(U, dtype=float))
+    nq = len(model.q_names)
+    if U.shape != (nq, len(t_grid) - 1):
+        raise AppellError(f"U: expected shape ({nq}, {len(t_grid) - 1}) (model.q_names x the intervals of "
+                          f"t_grid), got {U.shape}")
+    if np.any(np.diff(t_grid) <= 0):
+        raise AppellError("t_grid: expected strictly ascending times")
+
+    def held(row):
+        def u(t):
+            k = int(np.searchsorted(t_grid, t, side="right")) - 1
+            return float(row[min(max(k, 0), len(row) - 1)])
+        return u
+
+    return {name: held(U[i]) for i, name in enumerate(model.q_names)}
+
+
+def shooting_step(model, h, *, t0=0.0, method="dopri5", rtol=1e-10, atol=1e-12, p=None, name=None):
+    """``casadi.Function`` ``F(x0, u) -> x1`` of one shooting interval of ``model`` (see the module
+    docstring): ``h`` the interval (s), ``t0`` its start, ``method``/``rtol``/``atol`` those of
+    :func:`appell.simulate`, ``p`` parameter overrides."""
+    ca = _casadi()
+    h, t0 = float(h), float(t0)
+    if not (np.isfinite(h) and h > 0):
+        raise AppellError(f"h: expected an interval > 0 s, got {h!r}")
+    if method not in ("dopri5", "radau5"):
+        raise AppellError(f"method: the shooting step integrates its sensitivities in C; pass 'dopri5' or "
+                          f"'radau5', not {method!r}")
+    if not model.q_names:
+        raise AppellError("shooting_step: the model has no free coordinates, so nothing to shoot: every "
+                          "coordinate is prescribed or locked")
+    nx, nq = len(model.x_names), len(model.q_names)
+    forces = [f"u:{n}" for n in model.q_names]
+    model.build_sensitivities([])  # the library with the tangent functions (x0 and u need no parameter)
+    span = (t0, t0 + h)
+    cache = {}
+
+    def run(x0, u, sensitivities):
+        inputs = {n: float(u[i]) for i, n in enumerate(model.q_names)}
+        return simulate(model, span, x0=x0, p=p, inputs=inputs, controllers=[], method=method, rtol=rtol,
+                        atol=atol, t_eval=np.array(span), sensitivities=sensitivities,
+                        sensitivity_errcon=False)
+
+    def unpack(args):
+        x0 = np.asarray(args[0], dtype=float).reshape(-1)
+        u = np.asarray(args[1], dtype=float).reshape(-1)
+        return x0, u, x0.tobytes() + u.tobytes()
+
+    def with_sensitivities(x0, u, key):
+        if cache.get("key") != key or "jx" not in cache:
+            r = run(x0, u, ["x0", *forces])
+            jx = r.sensitivity("x0")[-1]
+            ju = np.column_stack([r.sensitivity(f)[-1] for f in forces])
+            cache.clear()
+            cache.update(key=key, x1=r.x[-1].copy(), jx=jx, ju=ju)
+            stats["sensitivity_runs"] += 1
+        return cache
+
+    stats = {"runs": 0, "sensitivity_runs": 0}
+
+    class _Jac(ca.Callback):
+        def __init__(self, fname, opts):
+            ca.Callback.__init__(self)
+            self.construct(fname, opts)
+
+        def get_n_in(self):
+            return 3
+
+        def get_n_out(self):
+            return 2
+
+        def get_name_in(self, i):
+            return ("x0", "u", "out_x1")[i]
+
+        def get_name_out(self, i):
+            return ("jac_x1_x0", "jac_x1_u")[i]
+
+        def get_sparsity_in(self, i):
+            return ca.Sparsity.dense((nx, nq, nx)[i], 1)
+
+        def get_sparsity_out(self, i):
+            return ca.Sparsity.dense(nx, (nx, nq)[i])
+
+        def eval(self, args):
+            x0, u, key = unpack(args)
+            c = with_sensitivities(x0, u, key)
+            return [ca.DM(c["jx"]), ca.DM(c["ju"])]
+
+    class _Step(ca.Callback):
+        def __init__(self, fname, opts):
+            ca.Callback.__init__(self)
+            self.stats = stats
+            self.construct(fname, opts)
+
+        def get_n_in(self):
+            return 2
+
+        def get_n_out(self):
+            return 1
+
+        def get_name_in(self, i):
+            return ("x0", "u")[i]
+
+        def get_name_out(self, i):
+            return "x1"
+
+        def get_sparsity_in(self, i):
+            return ca.Sparsity.dense((nx, nq)[i], 1)
+
+        def get_sparsity_out(self, i):
+            return ca.Sparsity.dense(nx, 1)
+
+        def eval(self, args):
+            x0, u, key = unpack(args)
+            if cache.get("key") == key:
+                return [ca.DM(cache["x1"])]
+            x1 = run(x0, u, None).x[-1].copy()
+            cache.clear()
+            cache.update(key=key, x1=x1)
+            stats["runs"] += 1
+            return [ca.DM(x1)]
+
+        def has_jacobian(self):
+            return True
+
+        def get_jacobian(self, fname, inames, onames, opts):
+            self._jac = _Jac(fname, opts)  # kept: CasADi holds callbacks by reference
+            return self._jac
+
+    return _Step(name or f"{model.name}_step", {"enable_fd": False})
