@@ -32,6 +32,9 @@ import numpy as np
 
 cnp.import_array()
 
+#: tangents per call of a model's compiled id_tangent (codegen.emit.SENSITIVITY_BLOCK)
+DEF_BLOCK = 4
+
 ctypedef int (*rhs_fn)(double, const double *, const double *, const double *, const double *, double *) noexcept nogil
 ctypedef void (*inv_fn)(double, const double *, const double *, const double *, const double *, double *) noexcept nogil
 ctypedef void (*mass_fn)(double, const double *, const double *, const double *, double *) noexcept nogil
@@ -151,6 +154,11 @@ cdef class Drive:
     cdef int nsp
     cdef bint has_sdu  # the sensitivities have directions in the inputs u as well (sdu)
     cdef double[::1] sdp, sdu, sjx
+    # columns without a parameter direction (x0, inputs) stepped through d f / d x when there are more than
+    # a tangent block of them: their indices (xcol), the others' (pcol) with their packed seeds and buffers
+    cdef int nxcol, npcol
+    cdef int[::1] xcol, pcol
+    cdef double[::1] pdp, pdu, pbuf, pout
     cdef double[::1] dudx, dudz, jx, minv, gid, mr
     cdef readonly long njev  # Jacobian evaluations so far
     cdef public object partial  # (t, s) computed before a C integrator failed
@@ -199,6 +207,7 @@ cdef class Drive:
         self.sdp = np.zeros(1)
         self.sdu = np.zeros(1)
         self.has_sdu = False
+        self.nxcol, self.npcol = 0, 0
         self.sjx = np.zeros(1)
         self.nq, self.npr = nq, npr
         self.p = np.ascontiguousarray(p, dtype=float)
@@ -575,6 +584,20 @@ cdef class Drive:
         self.sdp = np.append(a.ravel(), 0.0)
         self.ns, self.nsp = a.shape[0], a.shape[1]
         self.sjx = np.zeros(4 * self.nq * self.nq + 1)
+        # a column with no parameter direction (x0, an input) is S' = (d f / d x) S + [0; M^-1 du]: with more
+        # than SENSITIVITY_BLOCK of them one analytic Jacobian costs less than their tangent blocks
+        free = np.flatnonzero(~np.any(a != 0.0, axis=1))
+        self.nxcol = len(free) if len(free) > DEF_BLOCK and self.jac != NULL else 0
+        xcol = free if self.nxcol else np.zeros(0, dtype=np.intp)
+        pcol = np.setdiff1d(np.arange(a.shape[0]), xcol)
+        self.npcol = len(pcol)
+        self.xcol = np.append(xcol, 0).astype(np.intc)
+        self.pcol = np.append(pcol, 0).astype(np.intc)
+        self.pdp = np.append(a[pcol].ravel(), 0.0)
+        self.pdu = np.append(np.asarray(input_seeds, dtype=float)[pcol].ravel(), 0.0) if self.has_sdu \
+            else np.zeros(1)
+        self.pbuf = np.zeros(self.npcol * 2 * self.nq + 1)
+        self.pout = np.zeros(self.npcol * 2 * self.nq + 1)
 
     cdef int _sens_deriv_c(self, double t, double *s, double *o) noexcept nogil:
         """``o = d/dt [x, S]``: the rhs and the variational equations, one factorisation of M."""
@@ -583,9 +606,11 @@ cdef class Drive:
         rc = self._inputs_c(t, s, s + 2 * nq)
         if rc:
             return rc
-        rc = self.sens(t, s, &self.pr[0], &self.p[0], &self.u[0], self.ns, s + 2 * nq, &self.sdp[0],
-                       &self.sdu[0] if self.has_sdu else NULL, o,
-                       o + 2 * nq)
+        if self.nxcol:
+            rc = self._sens_split_c(t, s, o)
+        else:
+            rc = self.sens(t, s, &self.pr[0], &self.p[0], &self.u[0], self.ns, s + 2 * nq, &self.sdp[0],
+                           &self.sdu[0] if self.has_sdu else NULL, o, o + 2 * nq)
         self.nfev += 1
         if self.max_nfev and self.nfev > self.max_nfev:
             return self._fail(E_MAXFEV, 0, t, <double>self.nfev)
@@ -597,6 +622,50 @@ cdef class Drive:
             if self._limits_c(t, s):
                 return E_LEFT
             return self._fail(E_SINGULAR_FIRST if self.nfev == 1 else E_NOT_PD, rc, t, big)
+        return 0
+
+    cdef int _sens_split_c(self, double t, double *s, double *o) noexcept nogil:
+        """``o = d/dt [x, S]`` with the columns without a parameter direction through the analytic
+        ``d f / d x`` (and ``M^-1`` for their input directions), the others through the tangents."""
+        cdef int nq = self.nq, nx = 2 * self.nq, c, i, j, k, col, rc
+        cdef double v
+        cdef double *S = s + nx
+        cdef double *oS = o + nx
+        if self.npcol:
+            for c in range(self.npcol):
+                col = self.pcol[c]
+                for i in range(nx):
+                    self.pbuf[c * nx + i] = S[col * nx + i]
+            rc = self.sens(t, s, &self.pr[0], &self.p[0], &self.u[0], self.npcol, &self.pbuf[0], &self.pdp[0],
+                           &self.pdu[0] if self.has_sdu else NULL, o, &self.pout[0])
+            if rc:
+                return rc
+            for c in range(self.npcol):
+                col = self.pcol[c]
+                for i in range(nx):
+                    oS[col * nx + i] = self.pout[c * nx + i]
+        else:
+            rc = self.rhs(t, s, &self.pr[0], &self.p[0], &self.u[0], o)
+            if rc:
+                return rc
+        for i in range(nq * nx):  # open loop: the inputs do not depend on the state
+            self.dudx[i] = 0.0
+        rc = self.jac(t, s, &self.pr[0], &self.p[0], &self.u[0], &self.dudx[0], &self.jx[0], &self.minv[0])
+        if rc:
+            return rc
+        for c in range(self.nxcol):
+            col = self.xcol[c]
+            for i in range(nx):
+                v = 0.0
+                for j in range(nx):
+                    v += self.jx[i * nx + j] * S[col * nx + j]
+                oS[col * nx + i] = v
+            if self.has_sdu:
+                for i in range(nq):
+                    v = 0.0
+                    for k in range(nq):
+                        v += self.minv[i * nq + k] * self.sdu[col * nq + k]
+                    oS[col * nx + nq + i] += v
         return 0
 
     cdef int _sens_jacobian_c(self, double t, const double *s, double *J) noexcept nogil:
