@@ -33,11 +33,17 @@ interval (``t0 = k h``). The spec's input profiles are replaced by ``u``; contro
 
 from __future__ import annotations
 
+from collections import OrderedDict
+
 import numpy as np
 
 from ..errors import AppellError
 from ..simulate import simulate
 from .casadi_bridge import _casadi
+
+
+#: evaluations a shooting function keeps (by point), for the Jacobian after the value at the same point
+CACHE_SIZE = 256
 
 
 def piecewise_constant(model, t_grid, U):
@@ -80,7 +86,10 @@ def shooting_step(model, h, *, t0=0.0, method="dopri5", rtol=1e-10, atol=1e-12, 
     forces = [f"u:{n}" for n in model.q_names]
     model.build_sensitivities([])  # the library with the tangent functions (x0 and u need no parameter)
     span = (t0, t0 + h)
-    cache = {}
+    # the last evaluations by point: one function serves every interval, and CasADi evaluates x1 at a
+    # point before its Jacobian there (IPOPT: the constraints at a trial point, then their Jacobian)
+    cache = OrderedDict()
+    stats = {"runs": 0, "sensitivity_runs": 0}
 
     def run(x0, u, sensitivities):
         inputs = {n: float(u[i]) for i, n in enumerate(model.q_names)}
@@ -93,17 +102,21 @@ def shooting_step(model, h, *, t0=0.0, method="dopri5", rtol=1e-10, atol=1e-12, 
         u = np.asarray(args[1], dtype=float).reshape(-1)
         return x0, u, x0.tobytes() + u.tobytes()
 
-    def with_sensitivities(x0, u, key):
-        if cache.get("key") != key or "jx" not in cache:
-            r = run(x0, u, ["x0", *forces])
-            jx = r.sensitivity("x0")[-1]
-            ju = np.column_stack([r.sensitivity(f)[-1] for f in forces])
-            cache.clear()
-            cache.update(key=key, x1=r.x[-1].copy(), jx=jx, ju=ju)
-            stats["sensitivity_runs"] += 1
-        return cache
+    def remember(key, entry):
+        cache[key] = entry
+        cache.move_to_end(key)
+        while len(cache) > CACHE_SIZE:
+            cache.popitem(last=False)
+        return entry
 
-    stats = {"runs": 0, "sensitivity_runs": 0}
+    def with_sensitivities(x0, u, key):
+        entry = cache.get(key)
+        if entry is None or "jx" not in entry:
+            r = run(x0, u, ["x0", *forces])
+            entry = remember(key, {"x1": r.x[-1].copy(), "jx": r.sensitivity("x0")[-1],
+                                   "ju": np.column_stack([r.sensitivity(f)[-1] for f in forces])})
+            stats["sensitivity_runs"] += 1
+        return entry
 
     class _Jac(ca.Callback):
         def __init__(self, fname, opts):
@@ -159,13 +172,11 @@ def shooting_step(model, h, *, t0=0.0, method="dopri5", rtol=1e-10, atol=1e-12, 
 
         def eval(self, args):
             x0, u, key = unpack(args)
-            if cache.get("key") == key:
-                return [ca.DM(cache["x1"])]
-            x1 = run(x0, u, None).x[-1].copy()
-            cache.clear()
-            cache.update(key=key, x1=x1)
-            stats["runs"] += 1
-            return [ca.DM(x1)]
+            entry = cache.get(key)
+            if entry is None:
+                entry = remember(key, {"x1": run(x0, u, None).x[-1].copy()})
+                stats["runs"] += 1
+            return [ca.DM(entry["x1"])]
 
         def has_jacobian(self):
             return True
