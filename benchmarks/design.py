@@ -2,6 +2,9 @@
 
     python -m benchmarks.design              # writes benchmarks/results/design.{json,md}
     python -m benchmarks.design --quick      # fewer repeats
+    python -m benchmarks.design --only ocp   # one section; the others keep their stored results
+
+Times are CPU seconds of this process (the machine is shared).
 
 Two measurements on the rotating, extending Euler-Bernoulli boom of
 ``examples/rotating_extending_link.toml`` with Coulomb and viscous friction at its joint (16
@@ -17,6 +20,17 @@ states: 2 x 2 modes, rigid tail, stiffening, a payload, a prescribed slide):
     from a noisy synthetic tip path (151 samples of x, y, z, noise 20 um) with the sensitivity
     Jacobian and with ``least_squares``' forward differences (``jac="2-point"``), same start, same
     runs' tolerances: time, runs, and the estimates against the truth in standard errors.
+``fit_korayem``
+    ``examples/identify_korayem.py``: the same four kinds of parameter (the forearm's E, Kelvin-Voigt
+    damping and payload, the slide's Coulomb friction) of the Korayem arm driven open loop, from a
+    noisy tip path (201 samples, 20 um), radau5 runs; the sensitivity fit and ``least_squares`` with
+    forward differences side by side in one process, CPU time.
+``ocp``
+    ``examples/design_rest_to_rest.py``: the seed-000 sliding arm, 1 rad and 0.2 m rest to rest in
+    0.5 s, by multiple shooting (20 intervals of appell's dopri5 with x0 and input sensitivities) in
+    IPOPT: its status and iterations, CPU time, the residual vibration energy (IPOPT's, replayed, the
+    cycloidal profile's) and the replay's gap to IPOPT's state at T; and the cost of one shooting run
+    with its 14 sensitivity columns over the plain run.
 """
 
 from __future__ import annotations
@@ -34,6 +48,7 @@ ROOT = Path(__file__).resolve().parents[1]
 NAMES = ["boom.youngs_modulus", "boom.kelvin_voigt", "boom.payload_mass", "boom.q_coulomb"]
 OUTPUTS = ["boom.tip.x", "boom.tip.y", "boom.tip.z"]
 SIGMA = 2e-5
+SECTIONS = ["sensitivity_cost", "fit", "fit_korayem", "ocp"]
 START = {"boom.youngs_modulus": 6.0e10, "boom.kelvin_voigt": 2e-4, "boom.payload_mass": 0.25, "boom.q_coulomb": 0.03}
 
 
@@ -47,11 +62,13 @@ def boom_spec():
 
 
 def _best(fn, repeat):
+    """The least CPU time of ``repeat`` calls (the machine is shared: CPU time, not wall time) and the
+    last result."""
     best, out = np.inf, None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         out = fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, time.process_time() - t0)
     return best, out
 
 
@@ -87,8 +104,9 @@ def fit_comparison(model):
     truth = {n: float(model.params()[model.param_names.index(n)]) for n in NAMES}
     out = {}
     for jac in ("sensitivities", "2-point"):
+        t0 = time.process_time()
         f = fit(model, data, START, outputs=OUTPUTS, weights=1 / SIGMA, jac=jac)
-        out[jac] = {"seconds": f.seconds, "runs": f.runs, "nfev": f.nfev, "njev": f.njev, "cost": f.cost,
+        out[jac] = {"seconds": time.process_time() - t0, "runs": f.runs, "nfev": f.nfev, "njev": f.njev, "cost": f.cost,
                     "estimates": f.estimates, "stderr": f.stderr,
                     "z": {n: (f.estimates[n] - truth[n]) / f.stderr[n] for n in NAMES}}
         print(f"  fit ({jac}): {f.seconds:.2f} s, {f.runs} runs; "
@@ -96,6 +114,62 @@ def fit_comparison(model):
     out["truth"] = truth
     out["speedup"] = out["2-point"]["seconds"] / out["sensitivities"]["seconds"]
     return out
+
+
+def fit_korayem():
+    import sys
+
+    sys.path.insert(0, str(ROOT / "examples"))
+    import identify_korayem as example
+
+    import appell
+
+    model = appell.build(example.korayem_open_loop(), parameters=example.NAMES)
+    data, truth = example.measurement(model)
+    out = {"truth": truth, "samples": example.SAMPLES, "t_end": example.T_END}
+    for jac in ("sensitivities", "2-point"):
+        t0 = time.process_time()
+        _, _, f = example.identify(jac, model=model, data=data)
+        cpu = time.process_time() - t0
+        out[jac] = {"cpu_s": cpu, "seconds": f.seconds, "runs": f.runs, "nfev": f.nfev, "njev": f.njev, "cost": f.cost,
+                    "estimates": f.estimates, "stderr": f.stderr,
+                    "z": {n: (f.estimates[n] - truth[n]) / f.stderr[n] for n in example.NAMES}}
+        print(f"  Korayem fit ({jac}): {cpu:.1f} s CPU, {f.runs} runs; "
+              + ", ".join(f"{n.split('.')[-1]} {out[jac]['z'][n]:+.2f} sigma" for n in example.NAMES), flush=True)
+    t = np.linspace(0.0, example.T_END, example.SAMPLES)
+    plain, rp = _best(lambda: appell.simulate(model, (0.0, example.T_END), t_eval=t, **example.RUN), 1)
+    sens, rs = _best(lambda: appell.simulate(model, (0.0, example.T_END), t_eval=t, sensitivities=example.NAMES,
+                                             sensitivity_errcon=False, **example.RUN), 1)
+    out["run_cost"] = {"plain_s": plain, "sens_s": sens, "ratio": sens / plain, "steps": int(rp.stats["steps"])}
+    out["speedup"] = out["2-point"]["cpu_s"] / out["sensitivities"]["cpu_s"]
+    return out
+
+
+def ocp():
+    import sys
+
+    sys.path.insert(0, str(ROOT / "examples"))
+    import design_rest_to_rest as example
+
+    import appell
+
+    t0 = time.process_time()
+    out = example.run()
+    cpu = time.process_time() - t0
+    s = dict(out["summary"], cpu_s=cpu)
+    model = out["optimal"]["model"]
+    h = example.T / example.N
+    opts = dict(inputs={"arm.q": 10.0, "arm.eta": 5.0}, controllers=[], method="dopri5", rtol=example.RTOL,
+                atol=example.ATOL, t_eval=[0.0, h])
+    names = ["x0"] + [f"u:{n}" for n in model.q_names]
+    plain, rp = _best(lambda: appell.simulate(model, (0.0, h), **opts), 5)
+    sens, rs = _best(lambda: appell.simulate(model, (0.0, h), sensitivities=names, sensitivity_errcon=False, **opts), 5)
+    s["shooting_run"] = {"plain_s": plain, "sens_s": sens, "ratio": sens / plain, "columns": len(model.x_names) + len(model.q_names),
+                         "steps": int(rp.stats["steps"])}
+    print(f"  OCP: {s['status']} in {s['iterations']} iterations, {cpu:.1f} s CPU; residual {s['replay_energy']:.3e} J "
+          f"replayed vs cycloidal {s['cycloidal_energy']:.3e} J; one shooting run with {s['shooting_run']['columns']} "
+          f"sensitivity columns: {sens / plain:.2f}x the plain run", flush=True)
+    return s
 
 
 def markdown(res) -> str:
@@ -112,13 +186,41 @@ def markdown(res) -> str:
                      f"{r['plain_steps']} | {r['per_evaluation']:.2f} |")
     f = res["fit"]
     lines += ["", "## Fit of E, Kelvin-Voigt damping, payload and Coulomb friction (151 x 3 noisy tip samples)", "",
-              "| Jacobian | time (s) | runs | scipy nfev / njev | estimate - truth (in standard errors) |",
+              "| Jacobian | CPU (s) | runs | scipy nfev / njev | estimate - truth (in standard errors) |",
               "|---|---|---|---|---|"]
     for jac in ("sensitivities", "2-point"):
         g = f[jac]
         lines.append(f"| {jac} | {g['seconds']:.2f} | {g['runs']} | {g['nfev']} / {g['njev']} | "
                      + ", ".join(f"{n.split('.', 1)[1]} {g['z'][n]:+.2f}" for n in NAMES) + " |")
     lines += ["", f"Finite-difference fit time over the sensitivity fit: {f['speedup']:.2f}x."]
+    k = res.get("fit_korayem")
+    if k:
+        lines += ["", "## Fit of the Korayem arm (`examples/identify_korayem.py`: forearm E, Kelvin-Voigt damping, "
+                  f"payload, slide Coulomb friction; open loop, radau5, {k.get('t_end', 1.5):g} s, {k.get('samples', 151)} x 3 "
+                  "noisy tip samples)", "",
+                  "| Jacobian | CPU (s) | runs | scipy nfev / njev | estimate - truth (in standard errors) |",
+                  "|---|---|---|---|---|"]
+        for jac in ("sensitivities", "2-point"):
+            g = k[jac]
+            lines.append(f"| {jac} | {g['cpu_s']:.1f} | {g['runs']} | {g['nfev']} / {g['njev']} | "
+                         + ", ".join(f"{n.split('.', 1)[1]} {g['z'][n]:+.2f}" for n in g["z"]) + " |")
+        r = k["run_cost"]
+        lines += ["", f"Finite-difference fit CPU time over the sensitivity fit: {k['speedup']:.2f}x (target >= 5). "
+                  f"One run with the 4 sensitivities costs {r['ratio']:.2f}x the plain run ({r['steps']} radau5 steps)."]
+    o = res.get("ocp")
+    if o:
+        r = o["shooting_run"]
+        lines += ["", "## Rest-to-rest OCP of the seed-000 sliding arm (`examples/design_rest_to_rest.py`)", "",
+                  "| IPOPT | iterations | CPU (s) | residual energy: cycloidal / IPOPT / replayed (J) "
+                  "| replay's state gap at T | replay's energy gap (of the cycloidal) | inputs / limits |",
+                  "|---|---|---|---|---|---|---|",
+                  f"| {o['status']} | {o['iterations']} | {o['cpu_s']:.1f} | {o['cycloidal_energy']:.3e} / "
+                  f"{o['ipopt_energy']:.2e} / {o['replay_energy']:.2e} | {o['replay_state_gap']:.1e} | "
+                  f"{o['replay_energy_gap']:.1e} | {o['input_over_limit']:.3f} |", "",
+                  f"One shooting run ({r['steps']} dopri5 steps) with its {r['columns']} sensitivity columns (x0 and "
+                  f"the held inputs, through the analytic d f/dx): {r['ratio']:.2f}x the plain run "
+                  f"({r['sens_s'] * 1e3:.1f} ms against {r['plain_s'] * 1e3:.2f} ms); "
+                  f"{o['shooting_runs']['sensitivity_runs']} such runs and {o['shooting_runs']['runs']} plain ones in the solve."]
     return "\n".join(lines) + "\n"
 
 
@@ -127,17 +229,30 @@ def main(argv=None):
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results"))
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--only", nargs="+", choices=SECTIONS, default=SECTIONS,
+                    help="run these sections; the others keep their stored results")
     args = ap.parse_args(argv)
     import appell
 
+    out = Path(args.out)
+    stored = out / "design.json"
+    res = json.loads(stored.read_text()) if set(args.only) != set(SECTIONS) and stored.exists() else {}
     model = appell.build(boom_spec(), parameters=NAMES)
     repeat = 1 if args.quick else args.repeat
-    print("sensitivity cost:", flush=True)
-    res = {"machine": f"{platform.machine()} {platform.processor() or ''} {platform.python_version()}".strip(),
-           "nx": len(model.x_names), "sensitivity_cost": sensitivity_cost(model, repeat)}
-    print("fit:", flush=True)
-    res["fit"] = fit_comparison(model)
-    out = Path(args.out)
+    res.update(machine=f"{platform.machine()} {platform.processor() or ''} {platform.python_version()}".strip(),
+               nx=len(model.x_names))
+    if "sensitivity_cost" in args.only:
+        print("sensitivity cost:", flush=True)
+        res["sensitivity_cost"] = sensitivity_cost(model, repeat)
+    if "fit" in args.only:
+        print("fit:", flush=True)
+        res["fit"] = fit_comparison(model)
+    if "fit_korayem" in args.only:
+        print("Korayem fit:", flush=True)
+        res["fit_korayem"] = fit_korayem()
+    if "ocp" in args.only:
+        print("ocp:", flush=True)
+        res["ocp"] = ocp()
     out.mkdir(parents=True, exist_ok=True)
     (out / "design.json").write_text(json.dumps(res, indent=2))
     (out / "design.md").write_text(markdown(res))

@@ -66,3 +66,16 @@ def test_rest_to_rest_example_meets_its_targets():
     assert at_T[q.index("arm.eta")] == pytest.approx(example.EXTEND, abs=1e-6)
     # left alone after T, the arm stays at the goal: no joint motion, no vibration
     assert np.max(np.abs(res.x[-1] - at_T)) <= 1e-5 * np.max(np.abs(at_T))
+
+
+@pytest.mark.slow  # the Korayem arm's library with its parameter derivatives, and about 10 radau5 runs of 2 s
+def test_korayem_identification_recovers_every_parameter_within_two_sigma():
+    import identify_korayem
+
+    model, truth, result = identify_korayem.identify()
+    print(result.summary())
+    assert result.success
+    assert result.sigma2 == pytest.approx(1.0, rel=0.2)  # the weights are the noise's: the residual is noise
+    for n in identify_korayem.NAMES:
+        assert abs(result.estimates[n] - truth[n]) <= 2 * result.stderr[n], (n, result.estimates[n], truth[n])
+        assert abs(result.start[n] - truth[n]) > 10 * result.stderr[n]  # a start the data had to correct
