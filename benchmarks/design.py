@@ -161,10 +161,10 @@ def ocp():
     h = example.T / example.N
     opts = dict(inputs={"arm.q": 10.0, "arm.eta": 5.0}, controllers=[], method="dopri5", rtol=example.RTOL,
                 atol=example.ATOL, t_eval=[0.0, h])
-    names = ["x0"] + [f"u:{n}" for n in model.q_names]
+    names = ["x0", "u:arm.q", "u:arm.eta"]  # the columns of the OCP's shooting runs
     plain, rp = _best(lambda: appell.simulate(model, (0.0, h), **opts), 5)
     sens, rs = _best(lambda: appell.simulate(model, (0.0, h), sensitivities=names, sensitivity_errcon=False, **opts), 5)
-    s["shooting_run"] = {"plain_s": plain, "sens_s": sens, "ratio": sens / plain, "columns": len(model.x_names) + len(model.q_names),
+    s["shooting_run"] = {"plain_s": plain, "sens_s": sens, "ratio": sens / plain, "columns": len(model.x_names) + 2,
                          "steps": int(rp.stats["steps"])}
     print(f"  OCP: {s['status']} in {s['iterations']} iterations, {cpu:.1f} s CPU; residual {s['replay_energy']:.3e} J "
           f"replayed vs cycloidal {s['cycloidal_energy']:.3e} J; one shooting run with {s['shooting_run']['columns']} "

@@ -129,7 +129,7 @@ def solve(cyc, reference_energy, n=N, print_level=0):
     nq, nx = len(model.q_names), len(model.x_names)
     iq, ie = model.q_names.index("arm.q"), model.q_names.index("arm.eta")
     index, M, K = vibration_form(model)
-    F = shooting_step(model, T / n, rtol=RTOL, atol=ATOL)
+    F = shooting_step(model, T / n, inputs=["arm.q", "arm.eta"], rtol=RTOL, atol=ATOL)
 
     X0, U0 = initial_guess(model, cyc)
     # IPOPT sees states and inputs of order one: each state over its largest value along the cycloidal
@@ -140,11 +140,9 @@ def solve(cyc, reference_energy, n=N, print_level=0):
     Xs = opti.variable(nx, n + 1)
     Us = opti.variable(2, n)  # torque on arm.q, force on arm.eta; the modal coordinates have no actuator
     X, U = ca.diag(sx) @ Xs, ca.diag(su) @ Us
-    pad = ca.MX.zeros(nq, 1)
     opti.subject_to(Xs[:, 0] == model.x0 / sx)
     for k in range(n):
-        u = ca.vertcat(*[U[0, k] if i == iq else U[1, k] if i == ie else pad[i] for i in range(nq)])
-        opti.subject_to(Xs[:, k + 1] == F(X[:, k], u) / sx)
+        opti.subject_to(Xs[:, k + 1] == F(X[:, k], U[:, k]) / sx)
     opti.subject_to(opti.bounded(-1, Us, 1))
     xN = X[:, n]
     opti.subject_to(xN[iq] == TURN)

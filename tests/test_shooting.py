@@ -104,3 +104,21 @@ def test_piecewise_constant_inputs_hold_each_interval(sens_model):  # noqa: F811
     assert [first(t) for t in (0.0, 0.05, 0.1, 0.2, 0.3, 0.5)] == [U[0, 0], U[0, 0], U[0, 1], U[0, 1], U[0, 1], U[0, 1]]
     with pytest.raises(AppellError, match=r"U: expected shape"):
         piecewise_constant(model, grid, U[:, :1])
+
+
+def test_shooting_step_takes_the_actuated_coordinates(sens_model):  # noqa: F811
+    pytest.importorskip("casadi")
+    from appell.design import shooting_step
+
+    model = sens_model("rigid")
+    nq = len(model.q_names)
+    first = model.q_names[0]
+    F = shooting_step(model, 0.1, inputs=[first])
+    assert F.size1_in(1) == 1
+    x1 = np.asarray(F(model.x0, [1.5])).ravel()
+    u = np.zeros(nq)
+    u[0] = 1.5
+    ref = appell.simulate(model, (0.0, 0.1), inputs=_held(model, u), t_eval=[0.0, 0.1], **OPTS).x[-1]
+    np.testing.assert_array_equal(x1, ref)
+    with pytest.raises(AppellError, match=r"inputs: expected distinct free coordinates.*nowhere"):
+        shooting_step(model, 0.1, inputs=["nowhere"])

@@ -1,8 +1,8 @@
 """Direct multiple shooting with appell's own integrator: one shooting interval as a :class:`casadi.Function`.
 
 :func:`shooting_step` returns ``F(x0, u) -> x1``: the state at the end of an interval of length ``h``
-that starts at ``x0`` with the generalised forces ``u`` on the free coordinates (``model.q_names``)
-held constant, integrated by the C ``dopri5`` (or ``radau5``) of :func:`appell.simulate` at the
+that starts at ``x0`` with the generalised forces ``u`` on the actuated free coordinates (``inputs``,
+by default every one of ``model.q_names``) held constant and the others unforced, integrated by the C ``dopri5`` (or ``radau5``) of :func:`appell.simulate` at the
 tolerances given. Its Jacobian ``[dx1/dx0, dx1/du]`` is a second function that integrates the forward
 sensitivities with the state (``simulate(..., sensitivities=["x0", "u:<coordinate>", ...])``, the
 variational equations from the compiled ``d x_dot / d x`` and ``d x_dot / d u``), so IPOPT gets the
@@ -12,10 +12,10 @@ Second derivatives are left to IPOPT's quasi-Newton approximation
 
 The pattern with :class:`casadi.Opti` (as ``examples/design_rest_to_rest.py`` runs it)::
 
-    F = shooting_step(model, T / N)
+    F = shooting_step(model, T / N, inputs=["arm.q", "arm.eta"])
     opti = casadi.Opti()
     X = opti.variable(nx, N + 1)          # the state at the N + 1 nodes
-    U = opti.variable(nq, N)              # the held inputs of the N intervals
+    U = opti.variable(2, N)               # the held inputs of the N intervals
     opti.subject_to(X[:, 0] == x_start)
     for k in range(N):                    # the shooting gaps closed
         opti.subject_to(X[:, k + 1] == F(X[:, k], U[:, k]))
@@ -68,10 +68,11 @@ def piecewise_constant(model, t_grid, U):
     return {name: held(U[i]) for i, name in enumerate(model.q_names)}
 
 
-def shooting_step(model, h, *, t0=0.0, method="dopri5", rtol=1e-10, atol=1e-12, p=None, name=None):
+def shooting_step(model, h, *, inputs=None, t0=0.0, method="dopri5", rtol=1e-10, atol=1e-12, p=None, name=None):
     """``casadi.Function`` ``F(x0, u) -> x1`` of one shooting interval of ``model`` (see the module
-    docstring): ``h`` the interval (s), ``t0`` its start, ``method``/``rtol``/``atol`` those of
-    :func:`appell.simulate`, ``p`` parameter overrides."""
+    docstring): ``h`` the interval (s); ``inputs`` the actuated coordinates, the entries of ``u``
+    (names of ``model.q_names``; default all of them), the others unforced; ``t0`` the interval's
+    start, ``method``/``rtol``/``atol`` those of :func:`appell.simulate`, ``p`` parameter overrides."""
     ca = _casadi()
     h, t0 = float(h), float(t0)
     if not (np.isfinite(h) and h > 0):
@@ -82,8 +83,13 @@ def shooting_step(model, h, *, t0=0.0, method="dopri5", rtol=1e-10, atol=1e-12, 
     if not model.q_names:
         raise AppellError("shooting_step: the model has no free coordinates, so nothing to shoot: every "
                           "coordinate is prescribed or locked")
-    nx, nq = len(model.x_names), len(model.q_names)
-    forces = [f"u:{n}" for n in model.q_names]
+    actuated = list(model.q_names) if inputs is None else ([inputs] if isinstance(inputs, str) else list(inputs))
+    unknown = [n for n in actuated if n not in model.q_names]
+    if unknown or len(set(actuated)) != len(actuated) or not actuated:
+        raise AppellError(f"inputs: expected distinct free coordinates of model.q_names {model.q_names}, got "
+                          f"{actuated}" + (f" ({unknown} are not free coordinates)" if unknown else ""))
+    nx, nq = len(model.x_names), len(actuated)
+    forces = [f"u:{n}" for n in actuated]
     model.build_sensitivities([])  # the library with the tangent functions (x0 and u need no parameter)
     span = (t0, t0 + h)
     # the last evaluations by point: one function serves every interval, and CasADi evaluates x1 at a
@@ -92,8 +98,9 @@ def shooting_step(model, h, *, t0=0.0, method="dopri5", rtol=1e-10, atol=1e-12, 
     stats = {"runs": 0, "sensitivity_runs": 0}
 
     def run(x0, u, sensitivities):
-        inputs = {n: float(u[i]) for i, n in enumerate(model.q_names)}
-        return simulate(model, span, x0=x0, p=p, inputs=inputs, controllers=[], method=method, rtol=rtol,
+        held = {n: 0.0 for n in model.q_names}
+        held.update({n: float(u[i]) for i, n in enumerate(actuated)})
+        return simulate(model, span, x0=x0, p=p, inputs=held, controllers=[], method=method, rtol=rtol,
                         atol=atol, t_eval=np.array(span), sensitivities=sensitivities,
                         sensitivity_errcon=False)
 
