@@ -25,6 +25,10 @@ states: 2 x 2 modes, rigid tail, stiffening, a payload, a prescribed slide):
     damping and payload, the slide's Coulomb friction) of the Korayem arm driven open loop, from a
     noisy tip path (201 samples, 20 um), radau5 runs; the sensitivity fit and ``least_squares`` with
     forward differences side by side in one process, CPU time.
+``casadi``
+    ``to_casadi`` (a Python callback) against ``to_casadi_external`` (CasADi's external C interface) on
+    the boom with its 4 parameters: CPU time per evaluation of ``x_dot`` and of ``x_dot`` with its three
+    Jacobians (an MX function of each, called from Python), and their largest difference.
 ``ocp``
     ``examples/design_rest_to_rest.py``: the seed-000 sliding arm, 1 rad and 0.2 m rest to rest in
     0.5 s, by multiple shooting (20 intervals of appell's dopri5 with x0 and input sensitivities) in
@@ -48,7 +52,7 @@ ROOT = Path(__file__).resolve().parents[1]
 NAMES = ["boom.youngs_modulus", "boom.kelvin_voigt", "boom.payload_mass", "boom.q_coulomb"]
 OUTPUTS = ["boom.tip.x", "boom.tip.y", "boom.tip.z"]
 SIGMA = 2e-5
-SECTIONS = ["sensitivity_cost", "fit", "fit_korayem", "ocp"]
+SECTIONS = ["sensitivity_cost", "fit", "fit_korayem", "casadi", "ocp"]
 START = {"boom.youngs_modulus": 6.0e10, "boom.kelvin_voigt": 2e-4, "boom.payload_mass": 0.25, "boom.q_coulomb": 0.03}
 
 
@@ -145,6 +149,53 @@ def fit_korayem():
     return out
 
 
+def casadi_bridges(model):
+    import casadi as ca
+
+    from appell.design import to_casadi, to_casadi_external
+
+    nx, nq = len(model.x_names), len(model.q_names)
+    x, u, p = ca.MX.sym("x", nx), ca.MX.sym("u", nq), ca.MX.sym("p", len(NAMES))
+    rng = np.random.default_rng(5)
+    xv, uv = model.x0 + 0.01 * rng.standard_normal(nx), rng.standard_normal(nq)
+    pv = np.array([model.params()[model.param_names.index(n)] for n in NAMES])
+    out, values = {}, {}
+    for kind, make in (("callback", to_casadi), ("external", to_casadi_external)):
+        f = make(model, NAMES)
+        y = f(x, u, p)
+        value = ca.Function("value", [x, u, p], [y])
+        jacs = ca.Function("jacobians", [x, u, p], [y, ca.jacobian(y, x), ca.jacobian(y, u), ca.jacobian(y, p)])
+        n = 2000
+        t0 = time.process_time()
+        for _ in range(n):
+            value(xv, uv, pv)
+        t_value = (time.process_time() - t0) / n
+        t0 = time.process_time()
+        for _ in range(n):
+            got = jacs(xv, uv, pv)
+        t_jac = (time.process_time() - t0) / n
+        values[kind] = [np.asarray(g) for g in got]
+        # inside one CasADi call, as in an NLP's constraint Jacobian: the Jacobians at 100 points at once
+        m = 100
+        mapped = jacs.map(m)
+        X, U, P = np.tile(xv[:, None], m), np.tile(uv[:, None], m), np.tile(pv[:, None], m)
+        reps = 20
+        t0 = time.process_time()
+        for _ in range(reps):
+            mapped(X, U, P)
+        t_map = (time.process_time() - t0) / (reps * m)
+        out[kind] = {"value_us": 1e6 * t_value, "jacobians_us": 1e6 * t_jac, "mapped_jacobians_us": 1e6 * t_map}
+    out["difference"] = max(float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300))
+                            for a, b in zip(values["external"], values["callback"]))
+    out["speedup_value"] = out["callback"]["value_us"] / out["external"]["value_us"]
+    out["speedup_jacobians"] = out["callback"]["jacobians_us"] / out["external"]["jacobians_us"]
+    out["speedup_mapped"] = out["callback"]["mapped_jacobians_us"] / out["external"]["mapped_jacobians_us"]
+    print(f"  casadi: external {out['speedup_value']:.1f}x faster per value, {out['speedup_jacobians']:.1f}x per "
+          f"value + Jacobians, {out['speedup_mapped']:.1f}x mapped over 100 points; largest difference "
+          f"{out['difference']:.1e}", flush=True)
+    return out
+
+
 def ocp():
     import sys
 
@@ -207,6 +258,18 @@ def markdown(res) -> str:
         r = k["run_cost"]
         lines += ["", f"Finite-difference fit CPU time over the sensitivity fit: {k['speedup']:.2f}x (target >= 5). "
                   f"One run with the 4 sensitivities costs {r['ratio']:.2f}x the plain run ({r['steps']} radau5 steps)."]
+    c = res.get("casadi")
+    if c:
+        lines += ["", "## CasADi: Python callback against the external C interface (boom, 4 parameters)", "",
+                  "| bridge | x_dot (us per call) | x_dot and its 3 Jacobians (us per call) "
+                  "| the same mapped over 100 points in one call (us per point) |", "|---|---|---|---|"]
+        for kind in ("callback", "external"):
+            lines.append(f"| {kind} | {c[kind]['value_us']:.1f} | {c[kind]['jacobians_us']:.1f} | "
+                         f"{c[kind]['mapped_jacobians_us']:.1f} |")
+        lines += ["", f"External over callback: {c['speedup_value']:.1f}x faster per value, "
+                  f"{c['speedup_jacobians']:.1f}x per value and Jacobians, {c['speedup_mapped']:.1f}x mapped; "
+                  f"largest relative difference {c['difference']:.1e}. Calls from Python carry CasADi's own "
+                  "overhead of about 0.2 ms; the mapped column is the cost inside an NLP."]
     o = res.get("ocp")
     if o:
         r = o["shooting_run"]
@@ -250,6 +313,9 @@ def main(argv=None):
     if "fit_korayem" in args.only:
         print("Korayem fit:", flush=True)
         res["fit_korayem"] = fit_korayem()
+    if "casadi" in args.only:
+        print("casadi:", flush=True)
+        res["casadi"] = casadi_bridges(model)
     if "ocp" in args.only:
         print("ocp:", flush=True)
         res["ocp"] = ocp()

@@ -1,4 +1,5 @@
-"""appell.design.to_casadi: the compiled rhs and its analytic Jacobians as a casadi.Function.
+"""appell.design.to_casadi and to_casadi_external: the compiled rhs and its analytic Jacobians as a
+casadi.Function (a Python callback, and CasADi's external-function C interface).
 
 ``f(x, u, p)`` must equal ``model.rhs`` with those inputs and parameters, and the Jacobians CasADi
 takes of it (``casadi.jacobian`` of an MX graph, as IPOPT's interface does) must equal the
@@ -12,16 +13,21 @@ import pytest
 
 ca = pytest.importorskip("casadi")
 
-from appell.design import to_casadi  # noqa: E402
+from appell.design import to_casadi, to_casadi_external  # noqa: E402
 from appell.errors import AppellError  # noqa: E402
 from test_sensitivities import sens_model  # noqa: E402,F401  (the session's compiled models)
 
 
+#: the two bridges: a Python callback around the compiled functions, and CasADi's external C interface
+BRIDGES = {"callback": to_casadi, "external": to_casadi_external}
+
+
+@pytest.mark.parametrize("bridge", list(BRIDGES))
 @pytest.mark.parametrize("key", ["rigid", "smooth_joint_laws"])
-def test_to_casadi_equals_rhs_and_its_jacobians(sens_model, key):  # noqa: F811
+def test_to_casadi_equals_rhs_and_its_jacobians(sens_model, key, bridge):  # noqa: F811
     model = sens_model(key)
     names = list(model.sensitivity_params)[:5]
-    f = to_casadi(model, names)
+    f = BRIDGES[bridge](model, names)
     nx, nq = len(model.x_names), len(model.q_names)
     x, u, p = ca.MX.sym("x", nx), ca.MX.sym("u", nq), ca.MX.sym("p", len(names))
     y = f(x, u, p)
@@ -45,16 +51,18 @@ def test_to_casadi_equals_rhs_and_its_jacobians(sens_model, key):  # noqa: F811
             assert np.max(np.abs(got - want)) <= 1e-12 * max(np.max(np.abs(want)), 1e-300)
 
 
-def test_to_casadi_refuses_unknown_parameters(sens_model):  # noqa: F811
+@pytest.mark.parametrize("bridge", list(BRIDGES))
+def test_to_casadi_refuses_unknown_parameters(sens_model, bridge):  # noqa: F811
     with pytest.raises(AppellError, match="nope"):
-        to_casadi(sens_model("rigid"), ["nope"])
+        BRIDGES[bridge](sens_model("rigid"), ["nope"])
 
 
-def test_ipopt_solves_a_small_problem_through_the_bridge(sens_model):  # noqa: F811
+@pytest.mark.parametrize("bridge", list(BRIDGES))
+def test_ipopt_solves_a_small_problem_through_the_bridge(sens_model, bridge):  # noqa: F811
     """IPOPT gets the exact Jacobian: find the torque that holds the chain's first link still at its
     initial state (x_dot[nq] = 0), a root problem with a known answer (the inverse dynamics)."""
     model = sens_model("rigid")
-    f = to_casadi(model)
+    f = BRIDGES[bridge](model)
     nq = len(model.q_names)
     x0 = model.x0.copy()
     x0[nq:] = 0.0
