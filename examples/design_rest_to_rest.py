@@ -3,23 +3,27 @@
 
 The sliding arm of Yuksel & Gurgoze (1997) (seed 000, ``yuksel1997_fig2.toml``: an aluminium beam
 of 1.4 m with a flexible tail, sliding through a prismatic joint that turns about the vertical axis,
-a 0.15 kg end mass) turns by 1 rad and extends by 0.2 m in T = 0.5 s, starting and ending at rest.
-Here its joint torque and slide force are free inputs, and direct multiple shooting with CasADi and
-IPOPT chooses them to minimise the vibration energy left in the beam at T:
+a 0.15 kg end mass; here one mode per bending direction in the front and in the tail) turns by
+1 rad and extends by 0.2 m in T = 0.5 s, starting and ending at rest. Its joint torque and slide
+force are free inputs, and direct multiple shooting with CasADi and IPOPT chooses them to minimise
+the vibration energy left in the beam at T:
 
 - the inputs are held on N = 20 intervals; each interval is one C ``dopri5`` run of appell
   (:func:`appell.design.shooting_step`), and its Jacobian comes from the forward sensitivities of
   that run (the variational equations with the compiled ``d x_dot / d x`` and ``d x_dot / d u``);
-- the goal is the joint position (1 rad, +0.2 m) at rest; the joint torque and slide force are
-  bounded by 20 N m and 100 N;
+- the goal is the joint position (1 rad, +0.2 m) with the joints at rest; the torque and the force
+  are bounded by the peaks that the cycloidal motion of the same duration needs (the drives that
+  can run the baseline);
 - the residual vibration is the energy of the beam's free vibration when the joints are held at
   the goal from T on: ``E = 1/2 a_dot' M_aa a_dot + 1/2 a' K_aa a`` over the modal coordinates
   ``a``, with ``M_aa`` and ``K_aa`` the mass and stiffness at the goal.
 
 The cycloidal profile of the same duration (the paper's eq. 28 for both joints, prescribed) is the
-baseline. The optimal inputs are then replayed in one :func:`appell.simulate` run (the held inputs
-as functions of time) and give the same residual energy as IPOPT's last iterate. Gravity is left
-out, so that the arm at rest is the undeformed beam and the motion stays in the horizontal plane.
+baseline, and its states and joint efforts are IPOPT's start. The optimum cancels the vibration
+(to the integrator's accuracy) where the cycloidal profile leaves about 0.4 mJ. The optimal inputs
+are then replayed in one :func:`appell.simulate` run (the held inputs as functions of time), which
+reaches IPOPT's state at T, and the arm left alone after T stays at the goal. Gravity is left out,
+so that the arm at rest is the undeformed beam and the motion stays in the horizontal plane.
 
     python examples/design_rest_to_rest.py
 """
