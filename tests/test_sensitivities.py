@@ -248,8 +248,9 @@ def _run_difference(model, t_span, opts, k=None, x0_index=None, rel=1e-4):
     return (4 * diff(h / 2) - diff(h)) / 3
 
 
-# radau5 with the x0 sensitivities of the 16-state sliding beam steps 320 states with a dense Newton matrix
-# (5 min here): in the full suite only
+# radau5 with the x0 sensitivities of the 16-state sliding beam steps 320 states (its Newton matrix is
+# factored one 16 x 16 block at a time, but the run and its reference runs take about 3 min here): in the
+# full suite only
 _RUN_CASES = [pytest.param(k, m, marks=pytest.mark.slow) if (k, m) == ("sliding_eb", "radau5") else (k, m)
               for k in RUNS for m in ("dopri5", "radau5")]
 

@@ -52,6 +52,7 @@ cdef extern from "appell_runtime.h" nogil:
         appell_check_fn check
         appell_check_fn report
         void *ctx
+        int block
     ctypedef struct appell_counts:
         long outputs, steps, rejected
         double t_fail, v_fail
@@ -740,6 +741,7 @@ cdef class Drive:
         sys.check = _sys_check
         sys.report = _sys_report
         sys.ctx = <void *>self
+        sys.block = 2 * self.nq if self.ns else 0  # [x, S]: d f / d x on every diagonal block (radau5)
         return sys
 
     cdef int _counted(self, int rc, appell_counts *c) noexcept:

@@ -353,6 +353,12 @@ static void solve_real(int n, const double *A, const int *piv, double *b)
 
 static double cabs1(double complex z) { return fabs(creal(z)) + fabs(cimag(z)); }
 
+/* the solves of a block-diagonal matrix with identical blocks of size b (A: one b x b factor) */
+static void solve_real_blocks(int n, int b, const double *A, const int *piv, double *x)
+{
+    for (int c = 0; c < n; c += b) solve_real(b, A, piv, x + c);
+}
+
 static int lu_complex(int n, double complex *A, int *piv)
 {
     for (int k = 0; k < n; ++k) {
@@ -408,12 +414,19 @@ static double predict(double h_abs, double h_abs_old, double err, double err_old
     return fmin(1.0, mult) * pow(err, -0.25);
 }
 
+static void solve_complex_blocks(int n, int b, const double complex *A, const int *piv, double complex *x)
+{
+    for (int c = 0; c < n; c += b) solve_complex(b, A, piv, x + c);
+}
+
 int appell_radau5(const appell_system *sys, appell_jac_fn jac, double t0, double t1, double *y, double rtol,
                   const double *atol, const double *te, long m, double max_step, double first_step, long max_steps,
                   double *work, double *cwork, int *iwork, double *out, appell_counts *counts,
                   appell_implicit_counts *icounts)
 {
     const int n = sys->n, nerr = counted(n, atol);
+    /* a block-diagonal Jacobian with identical blocks (its first block is used): LUs of one block */
+    const int nb = sys->block > 0 && sys->block < n && n % sys->block == 0 ? sys->block : n;
     const double s6 = sqrt(6.0);
     const double C0 = (4.0 - s6) / 10.0, C1 = (4.0 + s6) / 10.0;
     const double E0 = (-13.0 - 7.0 * s6) / 3.0, E1 = (-13.0 + 7.0 * s6) / 3.0, E2 = -1.0 / 3.0;
@@ -484,12 +497,12 @@ int appell_radau5(const appell_system *sys, appell_jac_fn jac, double t0, double
             while (!converged) {
                 double dW_old = -1.0;
                 if (!lu_ok) {
-                    for (int i = 0; i < n; ++i)
-                        for (int k = 0; k < n; ++k) {
-                            LR[i * n + k] = -J[i * n + k] + (i == k ? mu_r : 0.0);
-                            LC[i * n + k] = -J[i * n + k] + (i == k ? mu_c : 0.0);
+                    for (int i = 0; i < nb; ++i)
+                        for (int k = 0; k < nb; ++k) {
+                            LR[i * nb + k] = -J[i * n + k] + (i == k ? mu_r : 0.0);
+                            LC[i * nb + k] = -J[i * n + k] + (i == k ? mu_c : 0.0);
                         }
-                    if (lu_real(n, LR, piv_r) || lu_complex(n, LC, piv_c))
+                    if (lu_real(nb, LR, piv_r) || lu_complex(nb, LC, piv_c))
                         return fail(counts, APPELL_E_SINGULAR, t, h);
                     icounts->nlu += 2;
                     lu_ok = 1;
@@ -519,8 +532,8 @@ int appell_radau5(const appell_system *sys, appell_jac_fn jac, double t0, double
                         fc[i] = F[i] * (RTI[1][0] + RTI[2][0] * I) + F[n + i] * (RTI[1][1] + RTI[2][1] * I)
                                 + F[2 * n + i] * (RTI[1][2] + RTI[2][2] * I) - mu_c * (W[n + i] + W[2 * n + i] * I);
                     }
-                    solve_real(n, LR, piv_r, dW);
-                    solve_complex(n, LC, piv_c, fc);
+                    solve_real_blocks(n, nb, LR, piv_r, dW);
+                    solve_complex_blocks(n, nb, LC, piv_c, fc);
                     for (int i = 0; i < n; ++i) {
                         dW[n + i] = creal(fc[i]);
                         dW[2 * n + i] = cimag(fc[i]);
@@ -564,7 +577,7 @@ int appell_radau5(const appell_system *sys, appell_jac_fn jac, double t0, double
                 ze[i] = (Z[i] * E0 + Z[n + i] * E1 + Z[2 * n + i] * E2) / h;
                 er[i] = f[i] + ze[i];
             }
-            solve_real(n, LR, piv_r, er);
+            solve_real_blocks(n, nb, LR, piv_r, er);
             for (int i = 0; i < n; ++i) {
                 sc[i] = atol[i] + fmax(fabs(y[i]), fabs(y_new[i])) * rtol;
                 err_norm += (er[i] / sc[i]) * (er[i] / sc[i]);
@@ -576,7 +589,7 @@ int appell_radau5(const appell_system *sys, appell_jac_fn jac, double t0, double
                 if ((rc = sys->deriv(sys->ctx, t, tmp, fn)))
                     return rc;
                 for (int i = 0; i < n; ++i) er[i] = fn[i] + ze[i];
-                solve_real(n, LR, piv_r, er);
+                solve_real_blocks(n, nb, LR, piv_r, er);
                 err_norm = 0.0;
                 for (int i = 0; i < n; ++i) err_norm += (er[i] / sc[i]) * (er[i] / sc[i]);
                 err_norm = sqrt(err_norm / nerr);

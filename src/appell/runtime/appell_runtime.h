@@ -29,6 +29,8 @@ typedef struct appell_system {
     appell_check_fn check;  /* may be NULL */
     appell_check_fn report; /* progress, may be NULL: called after every step */
     void *ctx;
+    int block;              /* radau5: > 0 and dividing n when the Jacobian is block diagonal with identical
+                               blocks of this size (forward sensitivities): the LUs are of one block; 0: dense */
 } appell_system;
 
 typedef struct appell_counts {
