@@ -32,6 +32,9 @@ import numpy as np
 
 cnp.import_array()
 
+#: tangents per call of a model's compiled id_tangent (codegen.emit.SENSITIVITY_BLOCK)
+DEF_BLOCK = 4
+
 ctypedef int (*rhs_fn)(double, const double *, const double *, const double *, const double *, double *) noexcept nogil
 ctypedef void (*inv_fn)(double, const double *, const double *, const double *, const double *, double *) noexcept nogil
 ctypedef void (*mass_fn)(double, const double *, const double *, const double *, double *) noexcept nogil
@@ -49,6 +52,7 @@ cdef extern from "appell_runtime.h" nogil:
         appell_check_fn check
         appell_check_fn report
         void *ctx
+        int block
     ctypedef struct appell_counts:
         long outputs, steps, rejected
         double t_fail, v_fail
@@ -149,7 +153,13 @@ cdef class Drive:
     cdef sens_fn sens  # NULL without parameter derivatives
     cdef readonly int ns  # forward sensitivities integrated with the state (0: none)
     cdef int nsp
-    cdef double[::1] sdp, sjx
+    cdef bint has_sdu  # the sensitivities have directions in the inputs u as well (sdu)
+    cdef double[::1] sdp, sdu, sjx
+    # columns without a parameter direction (x0, inputs) stepped through d f / d x when there are more than
+    # a tangent block of them: their indices (xcol), the others' (pcol) with their packed seeds and buffers
+    cdef int nxcol, npcol
+    cdef int[::1] xcol, pcol
+    cdef double[::1] pdp, pdu, pbuf, pout
     cdef double[::1] dudx, dudz, jx, minv, gid, mr
     cdef readonly long njev  # Jacobian evaluations so far
     cdef public object partial  # (t, s) computed before a C integrator failed
@@ -196,6 +206,9 @@ cdef class Drive:
             self.sens = <sens_fn>PyCapsule_GetPointer(capsules["sensitivity"], b"appell.sensitivity")
         self.ns, self.nsp = 0, 0
         self.sdp = np.zeros(1)
+        self.sdu = np.zeros(1)
+        self.has_sdu = False
+        self.nxcol, self.npcol = 0, 0
         self.sjx = np.zeros(1)
         self.nq, self.npr = nq, npr
         self.p = np.ascontiguousarray(p, dtype=float)
@@ -543,13 +556,15 @@ cdef class Drive:
                 J[(nx + self.zslot[k]) * n + self.measure[k]] = -1.0
         return 0
 
-    def set_sensitivities(self, seeds):
+    def set_sensitivities(self, seeds, input_seeds=None):
         """Integrate ``ns`` forward sensitivities with the state from now on: ``seeds`` (ns x n_built) are
         the directions in the model's built parameters (rows of zeros for sensitivities to the initial
         state); the integrators then step ``[x, S]`` with ``S`` (ns rows of 2 nq) and
-        ``S' = (d f / d x) S + (d f / d p) seed``. ``None`` turns them off."""
+        ``S' = (d f / d x) S + (d f / d p) seed + (d f / d u) input_seed``. ``input_seeds`` (ns x nq, or
+        None for none) are directions in the generalised forces on the free coordinates, added to the
+        inputs: the sensitivity to a constant extra force. ``None`` turns them off."""
         if seeds is None:
-            self.ns, self.nsp = 0, 0
+            self.ns, self.nsp, self.has_sdu = 0, 0, False
             return
         if self.sens == NULL:
             raise AttributeError("this drive's model library has no parameter derivatives; call "
@@ -560,9 +575,30 @@ cdef class Drive:
         a = np.ascontiguousarray(seeds, dtype=float)
         if a.ndim != 2:
             raise ValueError(f"seeds: expected a 2-d array, got shape {a.shape}")
+        if input_seeds is not None:
+            b = np.ascontiguousarray(input_seeds, dtype=float)
+            if b.shape != (a.shape[0], self.nq):
+                raise ValueError(f"input_seeds: expected shape ({a.shape[0]}, {self.nq}) (one row per seed, "
+                                 f"over the free coordinates), got {b.shape}")
+            self.sdu = np.append(b.ravel(), 0.0)
+        self.has_sdu = input_seeds is not None
         self.sdp = np.append(a.ravel(), 0.0)
         self.ns, self.nsp = a.shape[0], a.shape[1]
         self.sjx = np.zeros(4 * self.nq * self.nq + 1)
+        # a column with no parameter direction (x0, an input) is S' = (d f / d x) S + [0; M^-1 du]: with more
+        # than SENSITIVITY_BLOCK of them one analytic Jacobian costs less than their tangent blocks
+        free = np.flatnonzero(~np.any(a != 0.0, axis=1))
+        self.nxcol = len(free) if len(free) > DEF_BLOCK and self.jac != NULL else 0
+        xcol = free if self.nxcol else np.zeros(0, dtype=np.intp)
+        pcol = np.setdiff1d(np.arange(a.shape[0]), xcol)
+        self.npcol = len(pcol)
+        self.xcol = np.append(xcol, 0).astype(np.intc)
+        self.pcol = np.append(pcol, 0).astype(np.intc)
+        self.pdp = np.append(a[pcol].ravel(), 0.0)
+        self.pdu = np.append(np.asarray(input_seeds, dtype=float)[pcol].ravel(), 0.0) if self.has_sdu \
+            else np.zeros(1)
+        self.pbuf = np.zeros(self.npcol * 2 * self.nq + 1)
+        self.pout = np.zeros(self.npcol * 2 * self.nq + 1)
 
     cdef int _sens_deriv_c(self, double t, double *s, double *o) noexcept nogil:
         """``o = d/dt [x, S]``: the rhs and the variational equations, one factorisation of M."""
@@ -571,8 +607,11 @@ cdef class Drive:
         rc = self._inputs_c(t, s, s + 2 * nq)
         if rc:
             return rc
-        rc = self.sens(t, s, &self.pr[0], &self.p[0], &self.u[0], self.ns, s + 2 * nq, &self.sdp[0], NULL, o,
-                       o + 2 * nq)
+        if self.nxcol:
+            rc = self._sens_split_c(t, s, o)
+        else:
+            rc = self.sens(t, s, &self.pr[0], &self.p[0], &self.u[0], self.ns, s + 2 * nq, &self.sdp[0],
+                           &self.sdu[0] if self.has_sdu else NULL, o, o + 2 * nq)
         self.nfev += 1
         if self.max_nfev and self.nfev > self.max_nfev:
             return self._fail(E_MAXFEV, 0, t, <double>self.nfev)
@@ -584,6 +623,50 @@ cdef class Drive:
             if self._limits_c(t, s):
                 return E_LEFT
             return self._fail(E_SINGULAR_FIRST if self.nfev == 1 else E_NOT_PD, rc, t, big)
+        return 0
+
+    cdef int _sens_split_c(self, double t, double *s, double *o) noexcept nogil:
+        """``o = d/dt [x, S]`` with the columns without a parameter direction through the analytic
+        ``d f / d x`` (and ``M^-1`` for their input directions), the others through the tangents."""
+        cdef int nq = self.nq, nx = 2 * self.nq, c, i, j, k, col, rc
+        cdef double v
+        cdef double *S = s + nx
+        cdef double *oS = o + nx
+        if self.npcol:
+            for c in range(self.npcol):
+                col = self.pcol[c]
+                for i in range(nx):
+                    self.pbuf[c * nx + i] = S[col * nx + i]
+            rc = self.sens(t, s, &self.pr[0], &self.p[0], &self.u[0], self.npcol, &self.pbuf[0], &self.pdp[0],
+                           &self.pdu[0] if self.has_sdu else NULL, o, &self.pout[0])
+            if rc:
+                return rc
+            for c in range(self.npcol):
+                col = self.pcol[c]
+                for i in range(nx):
+                    oS[col * nx + i] = self.pout[c * nx + i]
+        else:
+            rc = self.rhs(t, s, &self.pr[0], &self.p[0], &self.u[0], o)
+            if rc:
+                return rc
+        for i in range(nq * nx):  # open loop: the inputs do not depend on the state
+            self.dudx[i] = 0.0
+        rc = self.jac(t, s, &self.pr[0], &self.p[0], &self.u[0], &self.dudx[0], &self.jx[0], &self.minv[0])
+        if rc:
+            return rc
+        for c in range(self.nxcol):
+            col = self.xcol[c]
+            for i in range(nx):
+                v = 0.0
+                for j in range(nx):
+                    v += self.jx[i * nx + j] * S[col * nx + j]
+                oS[col * nx + i] = v
+            if self.has_sdu:
+                for i in range(nq):
+                    v = 0.0
+                    for k in range(nq):
+                        v += self.minv[i * nq + k] * self.sdu[col * nq + k]
+                    oS[col * nx + nq + i] += v
         return 0
 
     cdef int _sens_jacobian_c(self, double t, const double *s, double *J) noexcept nogil:
@@ -658,6 +741,7 @@ cdef class Drive:
         sys.check = _sys_check
         sys.report = _sys_report
         sys.ctx = <void *>self
+        sys.block = 2 * self.nq if self.ns else 0  # [x, S]: d f / d x on every diagonal block (radau5)
         return sys
 
     cdef int _counted(self, int rc, appell_counts *c) noexcept:
