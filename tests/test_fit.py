@@ -70,6 +70,20 @@ def test_fit_recovers_every_parameter_within_two_sigma(boom, measured):
         assert abs(fd.estimates[n] - f.estimates[n]) < 0.1 * f.stderr[n], n
 
 
+def test_fit_in_log_space_reaches_the_same_optimum_and_covariance(boom, measured):
+    """log=True fits the logarithms: the same optimum, and the covariance of the parameters themselves."""
+    lin = fit(boom, measured, START, outputs=OUTPUTS, weights=1 / SIGMA)
+    lg = fit(boom, measured, START, outputs=OUTPUTS, weights=1 / SIGMA, log=True)
+    assert lg.success, lg.message
+    for n in NAMES:
+        assert abs(lg.estimates[n] - lin.estimates[n]) < 0.05 * lin.stderr[n], n
+        assert lg.stderr[n] == pytest.approx(lin.stderr[n], rel=1e-3), n
+    with pytest.raises(AppellError, match=r"log: 'boom.q_coulomb' starts at 0"):
+        fit(boom, measured, {"boom.q_coulomb": 0.0}, outputs=OUTPUTS, log=True)
+    with pytest.raises(NameNotFound, match=r"log: \['boom.mass'\]"):
+        fit(boom, measured, START, outputs=OUTPUTS, log=["boom.mass"])
+
+
 def test_fit_refuses_bad_input_naming_the_field(boom, measured):
     with pytest.raises(NameNotFound, match="boom.tip_w"):
         fit(boom, measured, ["boom.payload_mass"], outputs=["boom.tip_w"])

@@ -154,7 +154,7 @@ def _default_bounds(names, start):
 
 def fit(model, data, params, *, outputs, weights=None, bounds=None, x0_free=False, p=None, method="dopri5",
         rtol=1e-8, atol=1e-10, jac="sensitivities", errcon=False, level=0.95, max_nfev=100, x_scale=None,
-        progress=None, **least_squares_options):
+        log=False, progress=None, **least_squares_options):
     """Estimate the runtime parameters ``params`` of ``model`` from the measured ``data``.
 
     ``data``: time series (see :func:`read_data`) with a column per name in ``outputs`` (states such as
@@ -170,8 +170,11 @@ def fit(model, data, params, *, outputs, weights=None, bounds=None, x0_free=Fals
     finite-difference scheme (``"2-point"``, ``"3-point"``: one run per parameter and more, for
     comparison); ``errcon`` whether the sensitivities count in the runs' error control (default not:
     the runs take the steps of the plain run, and the Jacobian is as accurate as those steps make
-    it, which is plenty for Gauss-Newton). Unknowns are scaled by their starting values (``x_scale`` overrides). Returns a
-    :class:`FitResult`.
+    it, which is plenty for Gauss-Newton). Unknowns are scaled by their starting values (``x_scale`` overrides).
+    ``log`` (True, or a list of names) fits those unknowns by their logarithm (they must start above
+    zero; their bounds are taken to log scale): a modulus, a damping or a mass then moves by factors,
+    as it enters the frequencies and decay rates. The covariance and intervals are of the parameters
+    themselves. Returns a :class:`FitResult`.
     """
     started = time.perf_counter()
     from scipy.optimize import least_squares
@@ -223,13 +226,39 @@ def fit(model, data, params, *, outputs, weights=None, bounds=None, x0_free=Fals
         k = int(np.argmax((theta0 < lo) | (theta0 > hi)))
         raise AppellError(f"params: the start of {all_names[k]!r} ({theta0[k]:g}) is outside its bounds "
                           f"[{lo[k]:g}, {hi[k]:g}]")
+    logged = all_names if log is True else ([] if log is False or log is None else
+                                            ([log] if isinstance(log, str) else list(log)))
+    stray = sorted(set(logged) - set(all_names))
+    if stray:
+        raise NameNotFound(f"log: {stray} are not among the fitted names {all_names}")
+    in_log = np.array([n in logged for n in all_names], dtype=bool)
+    if np.any(in_log & (theta0 <= 0)):
+        k = int(np.argmax(in_log & (theta0 <= 0)))
+        raise AppellError(f"log: {all_names[k]!r} starts at {theta0[k]:g}; a parameter fitted by its logarithm "
+                          "must start above zero (give a positive start, or leave it out of log)")
+
+    # the unknowns least_squares sees: theta / scale, or log(theta / theta0) for those in log space (zero at
+    # the start, so that the trust region starts at the size it has in the linear case)
+    ref = np.where(in_log, theta0, 1.0)
+
+    def theta_of(z):
+        return np.where(in_log, ref * np.exp(np.where(in_log, z, 0.0)), z * scale)
+
+    def dtheta_dz(z):
+        return np.where(in_log, theta_of(z), scale)
+
+    z_lo = np.where(in_log, np.log(np.where(in_log & (lo > 0), lo, ref) / ref), lo / scale)
+    z_lo = np.where(in_log & ~(lo > 0), -np.inf, z_lo)
+    z_hi = np.where(in_log, np.log(np.where(in_log & np.isfinite(hi), hi, ref) / ref), hi / scale)
+    z_hi = np.where(in_log & ~np.isfinite(hi), np.inf, z_hi)
+    z0 = np.where(in_log, 0.0, theta0 / scale)
     t_span = (float(t_data[0]), float(t_data[-1]))
     sens = names + (["x0"] if x0_free else [])
     use_sens = jac == "sensitivities"
     state = {"key": None, "result": None, "runs": 0}
 
     def run(z):
-        theta = z * scale
+        theta = theta_of(z)
         key = theta.tobytes()
         if state["key"] == key:
             return state["result"]
@@ -256,16 +285,16 @@ def fit(model, data, params, *, outputs, weights=None, bounds=None, x0_free=Fals
             if x0_free:
                 cols += list(np.asarray(outs.sensitivity(res, n, "x0")).T)
             blocks.append(w[n] * np.column_stack(cols))
-        return np.vstack(blocks) * scale[None, :]
+        return np.vstack(blocks) * dtheta_dz(z)[None, :]
 
     try:
-        sol = least_squares(residuals, theta0 / scale, jac=jacobian if use_sens else jac,
-                            bounds=(lo / scale, hi / scale), max_nfev=max_nfev, **least_squares_options)
+        sol = least_squares(residuals, z0, jac=jacobian if use_sens else jac,
+                            bounds=(z_lo, z_hi), max_nfev=max_nfev, **least_squares_options)
     except (ValueError, FloatingPointError) as exc:
         raise AppellError(f"fit: the least-squares iteration failed ({exc}); check the start values and "
                           "bounds") from exc
-    theta = sol.x * scale
-    J = sol.jac / scale[None, :]
+    theta = theta_of(sol.x)
+    J = sol.jac / dtheta_dz(sol.x)[None, :]
     m, n = J.shape
     dof = max(m - n, 1)
     sigma2 = float(2 * sol.cost / dof)
