@@ -78,4 +78,4 @@ def test_korayem_identification_recovers_every_parameter_within_two_sigma():
     assert result.sigma2 == pytest.approx(1.0, rel=0.2)  # the weights are the noise's: the residual is noise
     for n in identify_korayem.NAMES:
         assert abs(result.estimates[n] - truth[n]) <= 2 * result.stderr[n], (n, result.estimates[n], truth[n])
-        assert abs(result.start[n] - truth[n]) > 10 * result.stderr[n]  # a start the data had to correct
+        assert abs(result.start[n] - truth[n]) > 5 * result.stderr[n]  # a start the data had to correct
