@@ -40,8 +40,8 @@ def cpu():
 
 def per_call_us(fn, *args):
     fn(*args)
-    n = max(1, int(0.02 / max(timeit.timeit(lambda: fn(*args), number=1), 1e-9)))
-    return min(timeit.repeat(lambda: fn(*args), number=n, repeat=7)) / n * 1e6
+    n = max(1, int(0.02 / max(timeit.timeit(lambda: fn(*args), number=1, timer=time.process_time), 1e-9)))
+    return min(timeit.repeat(lambda: fn(*args), number=n, repeat=7, timer=time.process_time)) / n * 1e6
 
 import appell
 from benchmarks.build_levers import case_spec

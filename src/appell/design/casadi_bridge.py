@@ -28,19 +28,26 @@ def _casadi():
     return casadi
 
 
-def to_casadi(model, parameters=(), *, t=0.0, name=None):
-    """``casadi.Function`` ``f(x, u, p) -> x_dot`` of ``model`` (see the module docstring).
-
-    ``parameters``: names of runtime parameters that form ``p`` (compiled in with their derivatives
-    on first use, once; cached); ``t``: the time of the prescribed coordinates (s).
-    """
-    ca = _casadi()
+def built_parameters(model, parameters) -> list:
+    """The names ``parameters`` (one or a list) checked against ``model.param_names``, with the
+    model's library holding their derivatives (built on first use, once)."""
     names = [parameters] if isinstance(parameters, str) else list(parameters)
     unknown = [n for n in names if n not in model.param_names]
     if unknown:
         raise AppellError(f"parameters: {unknown} are not runtime parameters of {model.name!r}; see "
                           "model.param_names")
     model.build_sensitivities(names)
+    return names
+
+
+def to_casadi(model, parameters=(), *, t=0.0, name=None):
+    """``casadi.Function`` ``f(x, u, p) -> x_dot`` of ``model`` (see the module docstring).
+
+    ``parameters``: names of runtime parameters that form ``p`` (compiled in with their derivatives
+    on first use, once; cached); ``t``: the time of the prescribed coordinates (s).
+    """
+    _casadi()
+    names = built_parameters(model, parameters)
     nx, nq, npar = len(model.x_names), len(model.q_names), len(names)
     seeds = model._param_seeds(names)  # the names' directions among the library's built parameters
     dp = np.vstack([np.zeros((nq, seeds.shape[1])), seeds])
@@ -61,71 +68,65 @@ def to_casadi(model, parameters=(), *, t=0.0, name=None):
         p = np.asarray(args[2], dtype=float).reshape(-1)
         return x, u, pvec(p)
 
-    sizes = (nx, nq, npar)
+    def rhs(x, u, p):
+        return [model._c.rhs(t, x, pr, p, u)]
 
-    class _Jac(ca.Callback):
-        def __init__(self, fname, opts):
+    def jacobian(x, u, p):
+        jx = model._c.jacobian(t, x, pr, p, u)
+        _, d = model._c.sensitivity(t, x, pr, p, u, np.zeros((nq + npar, nx)), dp, du)
+        return [jx, d[:nq].T.reshape(nx, nq), d[nq:].T.reshape(nx, npar)]
+
+    def jac_function(fname, opts):
+        return dense_callback(fname, [("x", (nx, 1)), ("u", (nq, 1)), ("p", (npar, 1)), ("out_xdot", (nx, 1))],
+                              [("jac_xdot_x", (nx, nx)), ("jac_xdot_u", (nx, nq)), ("jac_xdot_p", (nx, npar))],
+                              lambda args: jacobian(*unpack(args)), opts=opts)
+
+    return dense_callback(name or f"{model.name}_rhs", [("x", (nx, 1)), ("u", (nq, 1)), ("p", (npar, 1))],
+                          [("xdot", (nx, 1))], lambda args: rhs(*unpack(args)), jacobian=jac_function)
+
+
+def dense_callback(name, inputs, outputs, evaluate, *, jacobian=None, opts=None, attributes=None):
+    """A :class:`casadi.Callback` of dense ``inputs`` and ``outputs`` (``[(name, (rows, cols)), ...]``):
+    ``evaluate(args)`` gives the outputs (arrays) of the inputs (CasADi matrices), ``jacobian(fname,
+    opts)`` (optional) the callback of its Jacobian, ``attributes`` are set on it (``F.stats``). A
+    Callback is itself a ``casadi.Function``: it is handed out as it is (wrapped in an MX Function the
+    Python object, which CasADi holds by reference only, could be collected), and it keeps its
+    Jacobian's callback for the same reason. Finite differences are off: every derivative is exact."""
+    ca = _casadi()
+
+    class _Dense(ca.Callback):
+        def __init__(self, fname, fopts):
             ca.Callback.__init__(self)
-            self.construct(fname, opts)
+            for key, value in (attributes or {}).items():
+                setattr(self, key, value)
+            self.construct(fname, fopts)
 
         def get_n_in(self):
-            return 4
+            return len(inputs)
 
         def get_n_out(self):
-            return 3
+            return len(outputs)
 
         def get_name_in(self, i):
-            return ("x", "u", "p", "out_xdot")[i]
+            return inputs[i][0]
 
         def get_name_out(self, i):
-            return ("jac_xdot_x", "jac_xdot_u", "jac_xdot_p")[i]
+            return outputs[i][0]
 
         def get_sparsity_in(self, i):
-            return ca.Sparsity.dense(nx, 1) if i == 3 else ca.Sparsity.dense(sizes[i], 1)
+            return ca.Sparsity.dense(*inputs[i][1])
 
         def get_sparsity_out(self, i):
-            return ca.Sparsity.dense(nx, sizes[i])
+            return ca.Sparsity.dense(*outputs[i][1])
 
         def eval(self, args):
-            x, u, p = unpack(args)
-            jx = model._c.jacobian(t, x, pr, p, u)
-            _, d = model._c.sensitivity(t, x, pr, p, u, np.zeros((nq + npar, nx)), dp, du)
-            return [ca.DM(jx), ca.DM(d[:nq].T.reshape(nx, nq)), ca.DM(d[nq:].T.reshape(nx, npar))]
-
-    class _Rhs(ca.Callback):
-        def __init__(self, fname, opts):
-            ca.Callback.__init__(self)
-            self.construct(fname, opts)
-
-        def get_n_in(self):
-            return 3
-
-        def get_n_out(self):
-            return 1
-
-        def get_name_in(self, i):
-            return ("x", "u", "p")[i]
-
-        def get_name_out(self, i):
-            return "xdot"
-
-        def get_sparsity_in(self, i):
-            return ca.Sparsity.dense(sizes[i], 1)
-
-        def get_sparsity_out(self, i):
-            return ca.Sparsity.dense(nx, 1)
-
-        def eval(self, args):
-            x, u, p = unpack(args)
-            return [ca.DM(model._c.rhs(t, x, pr, p, u))]
+            return [ca.DM(v) for v in evaluate(args)]
 
         def has_jacobian(self):
-            return True
+            return jacobian is not None
 
-        def get_jacobian(self, fname, inames, onames, opts):
-            self._jac = _Jac(fname, opts)  # kept: CasADi holds callbacks by reference
+        def get_jacobian(self, fname, inames, onames, fopts):
+            self._jac = jacobian(fname, fopts)
             return self._jac
 
-    # a Callback is a casadi.Function: hand it out itself (wrapping it in an MX Function would let the
-    # Python object, which CasADi holds by reference only, be collected)
-    return _Rhs(name or f"{model.name}_rhs", {"enable_fd": False})
+    return _Dense(name, {"enable_fd": False, **(opts or {})})

@@ -39,7 +39,7 @@ import numpy as np
 
 from ..errors import AppellError
 from ..simulate import simulate
-from .casadi_bridge import _casadi
+from .casadi_bridge import _casadi, dense_callback
 
 
 #: evaluations a shooting function keeps (by point), for the Jacobian after the value at the same point
@@ -73,7 +73,7 @@ def shooting_step(model, h, *, inputs=None, t0=0.0, method="dopri5", rtol=1e-10,
     docstring): ``h`` the interval (s); ``inputs`` the actuated coordinates, the entries of ``u``
     (names of ``model.q_names``; default all of them), the others unforced; ``t0`` the interval's
     start, ``method``/``rtol``/``atol`` those of :func:`appell.simulate`, ``p`` parameter overrides."""
-    ca = _casadi()
+    _casadi()  # a clear error without the casadi extra, before anything is built
     h, t0 = float(h), float(t0)
     if not (np.isfinite(h) and h > 0):
         raise AppellError(f"h: expected an interval > 0 s, got {h!r}")
@@ -125,71 +125,21 @@ def shooting_step(model, h, *, inputs=None, t0=0.0, method="dopri5", rtol=1e-10,
             stats["sensitivity_runs"] += 1
         return entry
 
-    class _Jac(ca.Callback):
-        def __init__(self, fname, opts):
-            ca.Callback.__init__(self)
-            self.construct(fname, opts)
+    def step(args):
+        x0, u, key = unpack(args)
+        entry = cache.get(key)
+        if entry is None:
+            entry = remember(key, {"x1": run(x0, u, None).x[-1].copy()})
+            stats["runs"] += 1
+        return [entry["x1"]]
 
-        def get_n_in(self):
-            return 3
+    def jacobian(args):
+        c = with_sensitivities(*unpack(args))
+        return [c["jx"], c["ju"]]
 
-        def get_n_out(self):
-            return 2
+    def jac_function(fname, opts):
+        return dense_callback(fname, [("x0", (nx, 1)), ("u", (nq, 1)), ("out_x1", (nx, 1))],
+                              [("jac_x1_x0", (nx, nx)), ("jac_x1_u", (nx, nq))], jacobian, opts=opts)
 
-        def get_name_in(self, i):
-            return ("x0", "u", "out_x1")[i]
-
-        def get_name_out(self, i):
-            return ("jac_x1_x0", "jac_x1_u")[i]
-
-        def get_sparsity_in(self, i):
-            return ca.Sparsity.dense((nx, nq, nx)[i], 1)
-
-        def get_sparsity_out(self, i):
-            return ca.Sparsity.dense(nx, (nx, nq)[i])
-
-        def eval(self, args):
-            x0, u, key = unpack(args)
-            c = with_sensitivities(x0, u, key)
-            return [ca.DM(c["jx"]), ca.DM(c["ju"])]
-
-    class _Step(ca.Callback):
-        def __init__(self, fname, opts):
-            ca.Callback.__init__(self)
-            self.stats = stats
-            self.construct(fname, opts)
-
-        def get_n_in(self):
-            return 2
-
-        def get_n_out(self):
-            return 1
-
-        def get_name_in(self, i):
-            return ("x0", "u")[i]
-
-        def get_name_out(self, i):
-            return "x1"
-
-        def get_sparsity_in(self, i):
-            return ca.Sparsity.dense((nx, nq)[i], 1)
-
-        def get_sparsity_out(self, i):
-            return ca.Sparsity.dense(nx, 1)
-
-        def eval(self, args):
-            x0, u, key = unpack(args)
-            entry = cache.get(key)
-            if entry is None:
-                entry = remember(key, {"x1": run(x0, u, None).x[-1].copy()})
-                stats["runs"] += 1
-            return [ca.DM(entry["x1"])]
-
-        def has_jacobian(self):
-            return True
-
-        def get_jacobian(self, fname, inames, onames, opts):
-            self._jac = _Jac(fname, opts)  # kept: CasADi holds callbacks by reference
-            return self._jac
-
-    return _Step(name or f"{model.name}_step", {"enable_fd": False})
+    return dense_callback(name or f"{model.name}_step", [("x0", (nx, 1)), ("u", (nq, 1))], [("x1", (nx, 1))], step,
+                          jacobian=jac_function, attributes={"stats": stats})
