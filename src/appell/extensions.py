@@ -54,9 +54,10 @@ __all__ = [
 #: against reference values to round-off and rely on IEEE semantics.
 COMPILE_ARGS = ["-O2"]
 #: Flags of the derivative units (``<module>_deriv<k>.c``: the parts of the analytic derivatives)
-#: instead of :data:`COMPILE_ARGS`: ``-O1`` compiles them in 0.57x the CPU time of ``-O2`` for a
-#: Jacobian 6 % slower per call (flexible chain N = 2, benchmarks/results/jacobian_build.md); they
-#: are called once per Jacobian, not once per step.
+#: instead of :data:`COMPILE_ARGS`. On the flexible chain N = 2, ``-O1`` compiles an ``id_jacobian``
+#: unit in 0.59x the CPU time of ``-O2`` (the library with derivatives in 0.70x), for a Jacobian 6 %
+#: slower per call in a C harness (1 % fewer instructions under callgrind); the derivatives are
+#: called once per Jacobian, not once per step.
 DERIVATIVE_ARGS = ["-O1"]
 _DERIVATIVE_UNIT = re.compile(r"_deriv\d+\.c\Z")
 #: where compiled part units are kept by the hash of their text (cache_dir() / OBJECTS)
