@@ -143,40 +143,12 @@ def emit_function(eom, fn: Function, names: dict, part_ops: int | None = None) -
     return emit_converted(fn, defs, [to_symengine(e) for e in exprs], names, part_ops)
 
 
-#: Intermediates per CSE of a derivative function (:func:`jacobian_functions`): symengine's CSE
-#: grows faster than linearly, and the forward derivatives are a long chain of intermediates
-#: already, so a CSE per block of them finds nearly all it would over the whole (flexible chain
-#: N = 4: 4.4 s instead of 21.4 s, 1 % more operations).
-DERIVATIVE_CSE_BLOCK = 3000
-
-
-def _cse(exprs: list, block: int | None):
-    """symengine's CSE of ``exprs``, over the whole list or block by block (the temporaries of
-    each block renamed apart, ``_cse<k>_<j>``)."""
-    if not block or len(exprs) <= block:
-        return se.cse(exprs)
-    reps, reduced = [], []
-    for k, start in enumerate(range(0, len(exprs), block)):
-        r, d = se.cse(exprs[start:start + block])
-        fresh = {a: se.Symbol(f"_cse{k}_{j}") for j, (a, _) in enumerate(r)}
-
-        def renamed(e):
-            own = {f: fresh[f] for f in e.free_symbols if f in fresh}
-            return e.subs(own) if own else e
-
-        reps += [(fresh[a], renamed(b)) for a, b in r]
-        reduced += [renamed(e) for e in d]
-    return reps, reduced
-
-
-def emit_converted(fn: Function, defs: list, exprs: list, names: dict, part_ops: int | None = None,
-                   cse_block: int | None = None) -> EmittedFunction:
+def emit_converted(fn: Function, defs: list, exprs: list, names: dict, part_ops: int | None = None) -> EmittedFunction:
     """:func:`emit_function` of outputs ``exprs`` (symengine, over ``fn.outputs``' targets) that use
-    the ordered intermediates ``defs`` (``(symengine symbol, expression)``); ``cse_block``: CSE
-    block by block of that many (:data:`DERIVATIVE_CSE_BLOCK`), else over the whole."""
+    the ordered intermediates ``defs`` (``(symengine symbol, expression)``)."""
     limit = PART_OPS if part_ops is None else part_ops
     converted = [e for _, e in defs] + list(exprs)
-    reps, reduced = _cse(converted, cse_block)
+    reps, reduced = se.cse(converted)
     assign = dict(reps)
     assign.update((sym, e) for (sym, _), e in zip(defs, reduced[: len(defs)]))
     outputs = [(target, e) for (target, _), e in zip(fn.outputs, reduced[len(defs):])]
@@ -504,8 +476,7 @@ def jacobian_functions(eom, prefix: str, names: dict, part_ops: int | None = Non
         nd = len(directions)
         fn = Function(f"{prefix}_{fname}", args,
                       [(f"jac[{i * nd + j}]", None) for i in range(len(outputs)) for j in range(nd)], doc)
-        out.append((fn, emit_converted(fn, defs, [e for row in jac for e in row], names, part_ops,
-                                       DERIVATIVE_CSE_BLOCK)))
+        out.append((fn, emit_converted(fn, defs, [e for row in jac for e in row], names, part_ops)))
     return out
 
 
