@@ -712,7 +712,8 @@ class Model:
         have = self.sensitivity_params
         if have is None or not set(wanted) <= set(have):
             full = build(self.spec, self.formulation, parameters=sorted(set(wanted) | set(have or ())),
-                         progress=progress or _FirstUse(f"the derivatives along {', '.join(wanted)}"), jobs=jobs)
+                         progress=progress or _FirstUse(f"the derivatives along {', '.join(wanted)}" if wanted else
+                                                        "the tangent functions"), jobs=jobs)
             self._c, self.ops, self.module_file = full._c, full.ops, full.module_file
             self._open_loop = None
         return self._c
