@@ -350,6 +350,13 @@ def test_a_build_killed_midway_leaves_nothing_that_stops_the_next(cache, tmp_pat
     assert list(cache.glob(".adder_killed_build-*-tmp-*")), "the build never started"
     os.killpg(proc.pid, signal.SIGKILL)  # the builder and its compilers, as an OOM killer would
     proc.wait(timeout=30)
+    gone = time.time() + 10
+    while time.time() < gone:  # the compilers die after the builder; wait for the group, not just its leader
+        try:
+            os.killpg(proc.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.05)
     assert build_dirs(cache, "adder_killed_build") == []  # no half build took the entry's place
     mod = compile_adder("adder_killed_build", adder_sources("adder_killed_build"))  # the lock died with it
     assert mod.add(1.0, 2.0) == 3.0

@@ -429,7 +429,7 @@ def _remove_dead_builds(root: Path, own_tag: str) -> None:
     for stale in root.glob(".*-tmp-*"):
         tag = stale.name[1:].rsplit("-tmp-", 1)[0]
         if tag == own_tag:
-            shutil.rmtree(stale, ignore_errors=True)
+            _remove_tree(stale)
             continue
         lock = FileLock(str(root / f"{tag}.lock"))
         try:
@@ -437,9 +437,19 @@ def _remove_dead_builds(root: Path, own_tag: str) -> None:
         except Timeout:
             continue  # that build is alive
         try:
-            shutil.rmtree(stale, ignore_errors=True)
+            _remove_tree(stale)
         finally:
             lock.release()
+
+
+def _remove_tree(path: Path, attempts: int = 10) -> None:
+    """Remove ``path``, trying again for a second when a compiler of the dead build, killed but not yet
+    gone (a starved CPU delays a SIGKILL), still writes into it while it is removed."""
+    for _ in range(attempts):
+        shutil.rmtree(path, ignore_errors=True)
+        if not path.exists():
+            return
+        time.sleep(0.1)
 
 
 def _build_locked(root, tag, target, module_name, sources, key, say, jobs) -> None:
