@@ -12,10 +12,12 @@ through the generic wrapper at a seeded random state (``rhs_us``). Peak memory i
 since the process started: run one case per process for per-case figures. ``--parts``
 sets the operations of one part function
 (:data:`appell.codegen.emit.PART_OPS`; 0 gives one function per output,
-as before the cut), ``--jobs`` the parallel compile. Cases: ``slide4`` (one
+as before the cut), ``--jobs`` the parallel compile, ``--flags`` the compiler flags of the plain units
+(:data:`appell.extensions.COMPILE_ARGS`). Cases: ``slide4`` (one
 sliding RP link, Euler–Bernoulli, 4 modes per direction, flexible tail,
 stiffening, both joint coordinates free), ``flexN`` (the flexible benchmark
-chain), ``rigidN`` (the rigid revolute chain). Writes nothing; prints one
+chain), ``rigidN`` (the rigid revolute chain), ``krbM`` (the Kane-Ryan-Banerjee spin-up beam
+with M modes per plane). Writes nothing; prints one
 Markdown table.
 """
 
@@ -61,10 +63,15 @@ def case_spec(case: str):
         return flexible_chain(int(case[4:]))
     if case.startswith("rigid"):
         return revolute_chain(int(case[5:]))
-    raise SystemExit(f"unknown case {case!r}: slideM, flexN or rigidN")
+    if case.startswith("krb"):
+        from .first_result import krb_spec
+
+        return krb_spec(int(case[3:] or 6))
+    raise SystemExit(f"unknown case {case!r}: slideM, flexN, rigidN or krbM")
 
 
-def measure(case: str, parts: int | None, jobs: int | None) -> dict:
+def measure(case: str, parts: int | None, jobs: int | None, flags: str | None = None) -> dict:
+    from appell import extensions
     from appell.codegen import emit as emitter
     from appell.codegen.generate import derive
     from appell.extensions import compile_module, default_jobs
@@ -74,6 +81,8 @@ def measure(case: str, parts: int | None, jobs: int | None) -> dict:
 
     spec = case_spec(case)
     name = module_name(spec)
+    if flags is not None:
+        extensions.COMPILE_ARGS[:] = flags.split()
     with tempfile.TemporaryDirectory(prefix="appell-levers-") as cache:
         os.environ["APPELL_CACHE"] = cache
         t0 = time.perf_counter()
@@ -92,7 +101,7 @@ def measure(case: str, parts: int | None, jobs: int | None) -> dict:
         compiled.rhs(0.0, x, pr, p, u)
         reps = timeit.repeat(lambda: compiled.rhs(0.0, x, pr, p, u), number=2000, repeat=7)
     return {
-        "case": case, "parts": emitter.PART_OPS if parts is None else parts, "jobs": jobs or default_jobs(),
+        "case": case, "flags": " ".join(extensions.COMPILE_ARGS), "parts": emitter.PART_OPS if parts is None else parts, "jobs": jobs or default_jobs(),
         "units": info["units"], "derive_s": t1 - t0, "emit_s": t2 - t1, "compile_s": t3 - t2, "build_s": t3 - t0,
         "cc_peak_MB": max(cc_peak, before) / 1024, "self_peak_MB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "rhs_us": statistics.median(reps) / 2000 * 1e6, "rhs_ops": sum(info["ops"]["rhs"].values()),
@@ -104,17 +113,20 @@ def main(argv=None) -> int:
     ap.add_argument("--cases", nargs="+", default=["rigid6", "rigid12", "flex4", "flex8", "slide4"])
     ap.add_argument("--parts", nargs="+", type=int, default=[None])
     ap.add_argument("--jobs", nargs="+", type=int, default=[None])
+    ap.add_argument("--flags", nargs="+", default=[None],
+                    help="compiler flags of the plain units instead of appell.extensions.COMPILE_ARGS, e.g. -O1")
     args = ap.parse_args(argv)
-    cols = ["case", "parts", "jobs", "units", "derive_s", "emit_s", "compile_s", "build_s", "cc_peak_MB",
+    cols = ["case", "flags", "parts", "jobs", "units", "derive_s", "emit_s", "compile_s", "build_s", "cc_peak_MB",
             "self_peak_MB", "rhs_us", "rhs_ops"]
     print("| " + " | ".join(cols) + " |")
     print("|" + "---|" * len(cols))
     for case in args.cases:
         for parts in args.parts:
             for jobs in args.jobs:
-                row = measure(case, parts, jobs)
-                print("| " + " | ".join(f"{row[c]:.2f}" if isinstance(row[c], float) else str(row[c])
-                                        for c in cols) + " |", flush=True)
+                for flags in args.flags:
+                    row = measure(case, parts, jobs, flags)
+                    print("| " + " | ".join(f"{row[c]:.2f}" if isinstance(row[c], float) else str(row[c])
+                                            for c in cols) + " |", flush=True)
     return 0
 
 

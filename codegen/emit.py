@@ -415,25 +415,22 @@ int ${prefix}_jacobian(double t, const double *x, const double *pr, const double
                        const double *dudx, double *jac, double *minv)
 {
     enum { NQ = ${PREFIX}_NQ, NX = 2 * ${PREFIX}_NQ };
-    double work[NQ > 0 ? NQ * NQ : 1], xdot[NQ > 0 ? NX : 1], did[NQ > 0 ? NQ * NX : 1], b[NQ > 0 ? NQ : 1];
+    double work[NQ > 0 ? NQ * NQ : 1], xdot[NQ > 0 ? NX : 1];
+    double *lower = jac + NQ * NX; /* the rows of d qdd / dx, solved in place, all columns at once */
     ${prefix}_rhs_terms(t, x, pr, p, u, work, xdot);
     int rc = ${prefix}_cholesky(NQ, work);
     if (rc) return rc;
     ${prefix}_cholesky_apply(NQ, work, xdot + NQ);
-    ${prefix}_id_jacobian(t, x, xdot + NQ, pr, p, did);
+    ${prefix}_id_jacobian(t, x, xdot + NQ, pr, p, lower);
     for (int i = 0; i < NQ; ++i)
         for (int j = 0; j < NX; ++j) jac[i * NX + j] = (j == NQ + i) ? 1.0 : 0.0;
-    for (int j = 0; j < NX; ++j) {
-        for (int i = 0; i < NQ; ++i) b[i] = (dudx ? dudx[i * NX + j] : 0.0) - did[i * NX + j];
-        ${prefix}_cholesky_apply(NQ, work, b);
-        for (int i = 0; i < NQ; ++i) jac[(NQ + i) * NX + j] = b[i];
+    for (int k = 0; k < NQ * NX; ++k) lower[k] = (dudx ? dudx[k] : 0.0) - lower[k];
+    ${prefix}_cholesky_apply_rows(NQ, NX, work, lower);
+    if (minv) {
+        for (int i = 0; i < NQ; ++i)
+            for (int j = 0; j < NQ; ++j) minv[i * NQ + j] = (i == j) ? 1.0 : 0.0;
+        ${prefix}_cholesky_apply_rows(NQ, NQ, work, minv);
     }
-    if (minv)
-        for (int j = 0; j < NQ; ++j) {
-            for (int i = 0; i < NQ; ++i) b[i] = (i == j) ? 1.0 : 0.0;
-            ${prefix}_cholesky_apply(NQ, work, b);
-            for (int i = 0; i < NQ; ++i) minv[i * NQ + j] = b[i];
-        }
     return 0;
 }
 
