@@ -122,3 +122,64 @@ def test_shooting_step_takes_the_actuated_coordinates(sens_model):  # noqa: F811
     np.testing.assert_array_equal(x1, ref)
     with pytest.raises(AppellError, match=r"inputs: expected distinct free coordinates.*nowhere"):
         shooting_step(model, 0.1, inputs=["nowhere"])
+
+
+def test_shooting_step_parameter_columns_equal_central_differences_of_runs(sens_model):  # noqa: F811
+    ca = pytest.importorskip("casadi")
+    from appell.design import shooting_step
+
+    model = sens_model("rigid")
+    nx, nq = len(model.x_names), len(model.q_names)
+    names = ["l1.payload_mass", "l2.front_length"]
+    h, tight = 0.2, dict(OPTS, rtol=1e-11, atol=1e-13)
+    F = shooting_step(model, h, parameters=names, rtol=1e-11, atol=1e-13)
+    plain = shooting_step(model, h, rtol=1e-11, atol=1e-13)
+    assert F.n_in() == 3 and F.size1_in(2) == 2 and plain.n_in() == 2
+    rng = np.random.default_rng(11)
+    x0 = model.x0 + 0.05 * rng.standard_normal(nx)
+    u0 = rng.standard_normal(nq)
+    base = model.params()[[model.param_names.index(n) for n in names]]
+    p0 = base * np.array([1.7, 0.9])  # away from the spec's values: F's p must be the one run
+    x1 = np.asarray(F(x0, u0, p0)).ravel()
+    ref = appell.simulate(model, (0.0, h), x0=x0, p=dict(zip(names, p0)), inputs=_held(model, u0),
+                          t_eval=[0.0, h], **tight).x[-1]
+    np.testing.assert_array_equal(x1, ref)
+    X, U, P = ca.MX.sym("x", nx), ca.MX.sym("u", nq), ca.MX.sym("p", 2)
+    Y = F(X, U, P)
+    jac = ca.Function("j", [X, U, P], [ca.jacobian(Y, X), ca.jacobian(Y, U), ca.jacobian(Y, P)])
+    jx, ju, jp = (np.asarray(m) for m in jac(x0, u0, p0))
+    assert F.stats["sensitivity_runs"] == 1
+    # at the model's own values the state and input columns are those of the step without parameters
+    Xp, Up = ca.MX.sym("x", nx), ca.MX.sym("u", nq)
+    jac2 = ca.Function("j2", [Xp, Up], [ca.jacobian(plain(Xp, Up), Xp), ca.jacobian(plain(Xp, Up), Up)])
+    jx2, ju2 = (np.asarray(m) for m in jac2(x0, u0))
+    jxb, jub, _ = (np.asarray(m) for m in jac(x0, u0, base))
+    np.testing.assert_allclose(jxb, jx2, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(jub, ju2, rtol=1e-9, atol=1e-12)
+    for k, name in enumerate(names):
+        def run(step):
+            p = dict(zip(names, p0))
+            p[name] += step
+            return appell.simulate(model, (0.0, h), x0=x0, p=p, inputs=_held(model, u0), t_eval=[0.0, h],
+                                   **dict(OPTS, rtol=1e-12, atol=1e-14)).x[-1]
+
+        d = 1e-3 * p0[k]
+        ref = (4 * (run(d / 2) - run(-d / 2)) / d - (run(d) - run(-d)) / (2 * d)) / 3
+        err = np.max(np.abs(jp[:, k] - ref)) / np.max(np.abs(ref))
+        print(f"{name}: {err:.2e}")
+        assert err < 1e-6, (name, err)
+
+
+def test_shooting_step_parameters_are_checked(sens_model):  # noqa: F811
+    pytest.importorskip("casadi")
+    from appell.design import shooting_step
+
+    model = sens_model("rigid")
+    with pytest.raises(AppellError, match=r"parameters: \['nowhere'\] are not runtime parameters"):
+        shooting_step(model, 0.1, parameters=["nowhere"])
+    with pytest.raises(AppellError, match=r"parameters: expected distinct names"):
+        shooting_step(model, 0.1, parameters=["l1.payload_mass", "l1.payload_mass"])
+    with pytest.raises(AppellError, match=r"parameters: expected distinct names"):
+        shooting_step(model, 0.1, parameters=[])
+    F = shooting_step(model, 0.1, parameters="l1.payload_mass")  # one name alone
+    assert F.n_in() == 3 and F.parameters == ("l1.payload_mass",)

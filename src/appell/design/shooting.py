@@ -39,7 +39,7 @@ import numpy as np
 
 from ..errors import AppellError
 from ..simulate import simulate
-from .casadi_bridge import _casadi, dense_callback
+from .casadi_bridge import _casadi, built_parameters, dense_callback
 
 
 #: evaluations a shooting function keeps (by point), for the Jacobian after the value at the same point
@@ -68,11 +68,20 @@ def piecewise_constant(model, t_grid, U):
     return {name: held(U[i]) for i, name in enumerate(model.q_names)}
 
 
-def shooting_step(model, h, *, inputs=None, t0=0.0, method="dopri5", rtol=1e-10, atol=1e-12, p=None, name=None):
+def shooting_step(model, h, *, inputs=None, parameters=None, t0=0.0, method="dopri5", rtol=1e-10, atol=1e-12,
+                  p=None, name=None):
     """``casadi.Function`` ``F(x0, u) -> x1`` of one shooting interval of ``model`` (see the module
     docstring): ``h`` the interval (s); ``inputs`` the actuated coordinates, the entries of ``u``
     (names of ``model.q_names``; default all of them), the others unforced; ``t0`` the interval's
-    start, ``method``/``rtol``/``atol`` those of :func:`appell.simulate`, ``p`` parameter overrides."""
+    start, ``method``/``rtol``/``atol`` those of :func:`appell.simulate`, ``p`` parameter overrides
+    (a dict or the full vector, as :func:`appell.simulate` takes them).
+
+    ``parameters`` (names of ``model.param_names``) makes them decision variables too:
+    ``F(x0, u, p) -> x1`` with ``p`` their values (in the units of the parameters, in this order; the
+    others as ``p`` above), the Jacobian's ``dx1/dp`` columns from the parameter sensitivities of the
+    same run (``simulate(..., sensitivities=[...names])``; the library with their derivatives is built
+    on first use, once). A payload mass, a stiffness or a link length then goes into the NLP as a
+    variable shared by all the intervals."""
     _casadi()  # a clear error without the casadi extra, before anything is built
     h, t0 = float(h), float(t0)
     if not (np.isfinite(h) and h > 0):
@@ -88,26 +97,34 @@ def shooting_step(model, h, *, inputs=None, t0=0.0, method="dopri5", rtol=1e-10,
     if unknown or len(set(actuated)) != len(actuated) or not actuated:
         raise AppellError(f"inputs: expected distinct free coordinates of model.q_names {model.q_names}, got "
                           f"{actuated}" + (f" ({unknown} are not free coordinates)" if unknown else ""))
-    nx, nq = len(model.x_names), len(actuated)
+    names = [] if parameters is None else ([parameters] if isinstance(parameters, str) else list(parameters))
+    if len(set(names)) != len(names) or (parameters is not None and not names):
+        raise AppellError(f"parameters: expected distinct names of model.param_names, got {names}")
+    names = built_parameters(model, names)  # checked against model.param_names; [] builds the tangent functions
+    base = model.params(p)  # the overrides checked once; F's p then replaces the entries of `names`
+    index = [model.param_names.index(n) for n in names]
+    nx, nq, npar = len(model.x_names), len(actuated), len(names)
     forces = [f"u:{n}" for n in actuated]
-    model.build_sensitivities([])  # the library with the tangent functions (x0 and u need no parameter)
     span = (t0, t0 + h)
     # the last evaluations by point: one function serves every interval, and CasADi evaluates x1 at a
     # point before its Jacobian there (IPOPT: the constraints at a trial point, then their Jacobian)
     cache = OrderedDict()
     stats = {"runs": 0, "sensitivity_runs": 0}
 
-    def run(x0, u, sensitivities):
+    def run(x0, u, pv, sensitivities):
         held = {n: 0.0 for n in model.q_names}
         held.update({n: float(u[i]) for i, n in enumerate(actuated)})
-        return simulate(model, span, x0=x0, p=p, inputs=held, controllers=[], method=method, rtol=rtol,
+        full = base.copy()
+        full[index] = pv
+        return simulate(model, span, x0=x0, p=full, inputs=held, controllers=[], method=method, rtol=rtol,
                         atol=atol, t_eval=np.array(span), sensitivities=sensitivities,
                         sensitivity_errcon=False)
 
     def unpack(args):
         x0 = np.asarray(args[0], dtype=float).reshape(-1)
         u = np.asarray(args[1], dtype=float).reshape(-1)
-        return x0, u, x0.tobytes() + u.tobytes()
+        pv = np.asarray(args[2], dtype=float).reshape(-1) if npar else np.zeros(0)
+        return x0, u, pv, x0.tobytes() + u.tobytes() + pv.tobytes()
 
     def remember(key, entry):
         cache[key] = entry
@@ -116,30 +133,34 @@ def shooting_step(model, h, *, inputs=None, t0=0.0, method="dopri5", rtol=1e-10,
             cache.popitem(last=False)
         return entry
 
-    def with_sensitivities(x0, u, key):
+    def with_sensitivities(x0, u, pv, key):
         entry = cache.get(key)
         if entry is None or "jx" not in entry:
-            r = run(x0, u, ["x0", *forces])
+            r = run(x0, u, pv, ["x0", *forces, *names])
             entry = remember(key, {"x1": r.x[-1].copy(), "jx": r.sensitivity("x0")[-1],
-                                   "ju": np.column_stack([r.sensitivity(f)[-1] for f in forces])})
+                                   "ju": np.column_stack([r.sensitivity(f)[-1] for f in forces]),
+                                   "jp": np.column_stack([r.sensitivity(n)[-1] for n in names]) if npar
+                                   else np.zeros((nx, 0))})
             stats["sensitivity_runs"] += 1
         return entry
 
     def step(args):
-        x0, u, key = unpack(args)
+        x0, u, pv, key = unpack(args)
         entry = cache.get(key)
         if entry is None:
-            entry = remember(key, {"x1": run(x0, u, None).x[-1].copy()})
+            entry = remember(key, {"x1": run(x0, u, pv, None).x[-1].copy()})
             stats["runs"] += 1
         return [entry["x1"]]
 
     def jacobian(args):
         c = with_sensitivities(*unpack(args))
-        return [c["jx"], c["ju"]]
+        return [c["jx"], c["ju"], c["jp"]] if npar else [c["jx"], c["ju"]]
+
+    ins = [("x0", (nx, 1)), ("u", (nq, 1))] + ([("p", (npar, 1))] if npar else [])
+    outs = [("jac_x1_x0", (nx, nx)), ("jac_x1_u", (nx, nq))] + ([("jac_x1_p", (nx, npar))] if npar else [])
 
     def jac_function(fname, opts):
-        return dense_callback(fname, [("x0", (nx, 1)), ("u", (nq, 1)), ("out_x1", (nx, 1))],
-                              [("jac_x1_x0", (nx, nx)), ("jac_x1_u", (nx, nq))], jacobian, opts=opts)
+        return dense_callback(fname, ins + [("out_x1", (nx, 1))], outs, jacobian, opts=opts)
 
-    return dense_callback(name or f"{model.name}_step", [("x0", (nx, 1)), ("u", (nq, 1))], [("x1", (nx, 1))], step,
-                          jacobian=jac_function, attributes={"stats": stats})
+    return dense_callback(name or f"{model.name}_step", ins, [("x1", (nx, 1))], step,
+                          jacobian=jac_function, attributes={"stats": stats, "parameters": tuple(names)})
