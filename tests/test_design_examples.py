@@ -79,3 +79,25 @@ def test_korayem_identification_recovers_every_parameter_within_two_sigma():
     for n in identify_korayem.NAMES:
         assert abs(result.estimates[n] - truth[n]) <= 2 * result.stderr[n], (n, result.estimates[n], truth[n])
         assert abs(result.start[n] - truth[n]) > 5 * result.stderr[n]  # a start the data had to correct
+
+
+@pytest.mark.slow  # the Korayem arm's OCP and a bisection of fixed-payload OCPs: minutes of CPU
+def test_load_capacity_example_meets_its_targets():
+    import design_load_capacity
+
+    out = design_load_capacity.run()
+    s = out["summary"]
+    print(design_load_capacity.table(out))
+    assert s["status"] == "Solve_Succeeded"
+    assert s["payload"] > s["nominal"]  # the drives carry more than the spec's payload, not less
+    # the replay: at the goal at rest, and inside the envelope where IPOPT imposed it (the nodes)
+    assert s["replay_goal_gap"] <= 1e-5
+    assert s["load_nodes"] <= 1 + 1e-6
+    assert s["load_nodes"] >= 1 - 1e-3  # the payload is the torque's limit: the envelope is reached
+    # the bisection: a bracket that held the OCP's payload, halved to 1e-3 of it, agrees with it
+    assert s["bracket_holds"]
+    assert s["bisection_low"] <= s["payload"] * (1 + 1e-3) and s["bisection_high"] >= s["payload"] * (1 - 1e-3)
+    assert (s["bisection_high"] - s["bisection_low"]) <= design_load_capacity.BISECTION_TOL * s["payload"]
+    assert abs(s["ratio"] - 1) <= 1e-3
+    for h in out["bisection"]["history"]:
+        assert h["feasible"] == (h["m"] <= s["bisection_low"])

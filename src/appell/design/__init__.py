@@ -12,8 +12,8 @@ rest of appell imports them (the arrows go one way):
   (needs the ``casadi`` extra); :mod:`appell.design.casadi_external` -- the same through CasADi's
   external-function C interface (a generated C wrapper around the model's library, no Python per call);
 - :mod:`appell.design.shooting` -- direct multiple shooting with appell's own C integrator: one
-  interval as a :class:`casadi.Function` ``F(x0, u) -> x1`` whose Jacobian is the run's forward
-  sensitivities, and :func:`piecewise_constant` to replay the optimal held inputs in
+  interval as a :class:`casadi.Function` ``F(x0, u) -> x1`` (``F(x0, u, p)`` with runtime parameters
+  as decision variables) whose Jacobian is the run's forward sensitivities, and :func:`piecewise_constant` to replay the optimal held inputs in
   :func:`appell.simulate`.
 
 The derivatives they stand on are compiled C: ``build(spec, parameters=[...])``

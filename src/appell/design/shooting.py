@@ -25,6 +25,11 @@ The pattern with :class:`casadi.Opti` (as ``examples/design_rest_to_rest.py`` ru
 
 The optimal inputs replay through :func:`appell.simulate` with :func:`piecewise_constant`.
 
+``parameters=[...]`` (names of ``model.param_names``) adds their values as a third argument,
+``F(x0, u, p) -> x1``, with the Jacobian's ``dx1/dp`` from the parameter sensitivities of the same
+run, so that a design variable shared by every interval (``examples/design_load_capacity.py``: the
+payload mass) joins the NLP as ``F(X[:, k], U[:, k], m)``.
+
 A run with ``h`` starting at ``t0`` serves every interval of a model with no prescribed coordinates
 (the equations do not depend on time then); with prescribed coordinates make one function per
 interval (``t0 = k h``). The spec's input profiles are replaced by ``u``; controllers are left out
