@@ -488,6 +488,15 @@ void ${prefix}_id_tangent(double t, const double *x, const double *qdd, const do
 ${id_body}
 }
 
+/* The same for one tangent (a row of dx and of dp): a last block of at most ${single} tangents costs less
+ * through it, one at a time, than padded to ${block}. */
+void ${prefix}_id_tangent1(double t, const double *x, const double *qdd, const double *pr, const double *p,
+                           const double *dx, const double *dp, double *dtau)
+{
+    (void)t; (void)x; (void)qdd; (void)pr; (void)p; (void)dx; (void)dp; (void)dtau;
+${id1_body}
+}
+
 /* The tangent of ${prefix}_points along dx (over x; only q enters) and dp (${ns}). */
 void ${prefix}_points_tangent(double t, const double *x, const double *pr, const double *p, const double *dx,
                               const double *dp, double *dpoints)
@@ -513,16 +522,22 @@ int ${prefix}_sensitivity(double t, const double *x, const double *pr, const dou
     if (rc) return rc;
     ${prefix}_cholesky_apply(NQ, work, xdot + NQ);
     for (int c0 = 0; c0 < ncol; c0 += B) {
-        const int nb = ncol - c0 < B ? ncol - c0 : B; /* a last, short block is padded with zero tangents */
-        for (int j = 0; j < B; ++j) {
-            for (int k = 0; k < NX; ++k) bx[j * NX + k] = j < nb ? dx[(long)(c0 + j) * NX + k] : 0.0;
-            for (int k = 0; k < NS; ++k) bp[j * NS + k] = j < nb ? dp[(long)(c0 + j) * NS + k] : 0.0;
+        const int nb = ncol - c0 < B ? ncol - c0 : B;
+        if (nb <= ${single}) { /* a last, short block: one tangent at a time */
+            for (int j = 0; j < nb; ++j)
+                ${prefix}_id_tangent1(t, x, xdot + NQ, pr, p, dx + (long)(c0 + j) * NX, dp + (long)(c0 + j) * NS,
+                                      bt + j * NQ);
+        } else { /* padded with zero tangents */
+            for (int j = 0; j < B; ++j) {
+                for (int k = 0; k < NX; ++k) bx[j * NX + k] = j < nb ? dx[(long)(c0 + j) * NX + k] : 0.0;
+                for (int k = 0; k < NS; ++k) bp[j * NS + k] = j < nb ? dp[(long)(c0 + j) * NS + k] : 0.0;
+            }
+            ${prefix}_id_tangent(t, x, xdot + NQ, pr, p, bx, bp, bt);
         }
-        ${prefix}_id_tangent(t, x, xdot + NQ, pr, p, bx, bp, bt);
         for (int j = 0; j < nb; ++j) {
             double *o = dxdot + (long)(c0 + j) * NX;
             for (int i = 0; i < NQ; ++i) {
-                o[i] = bx[j * NX + NQ + i];
+                o[i] = dx[(long)(c0 + j) * NX + NQ + i];
                 b[i] = (du ? du[(long)(c0 + j) * NQ + i] : 0.0) - bt[j * NQ + i];
             }
             ${prefix}_cholesky_apply(NQ, work, b);
@@ -536,6 +551,8 @@ int ${prefix}_sensitivity(double t, const double *x, const double *pr, const dou
 _SENSITIVITY_PROTOTYPES = """/* Parameter derivatives, for the parameters ${sens_names} (dp: ${ns} values over them). */
 void ${prefix}_id_tangent(double t, const double *x, const double *qdd, const double *pr, const double *p,
                           const double *dx, const double *dp, double *dtau);
+void ${prefix}_id_tangent1(double t, const double *x, const double *qdd, const double *pr, const double *p,
+                           const double *dx, const double *dp, double *dtau);
 void ${prefix}_points_tangent(double t, const double *x, const double *pr, const double *p, const double *dx,
                               const double *dp, double *dpoints);
 int ${prefix}_sensitivity(double t, const double *x, const double *pr, const double *p, const double *u, int ncol,
@@ -546,6 +563,9 @@ int ${prefix}_sensitivity(double t, const double *x, const double *pr, const dou
 #: tangents of the inverse dynamics computed together by one call of ``<prefix>_id_tangent`` (vector
 #: mode: the inverse dynamics and the local partials once for all of them)
 SENSITIVITY_BLOCK = 4
+#: a last block of at most this many tangents goes through ``<prefix>_id_tangent1`` one tangent at a time
+#: (the inverse dynamics and its partials once per tangent) instead of the block padded with zeros
+SENSITIVITY_SINGLE = 2
 
 
 def sensitivity_functions(eom, prefix: str, names: dict, parameters, part_ops: int | None = None):
@@ -566,6 +586,9 @@ def sensitivity_functions(eom, prefix: str, names: dict, parameters, part_ops: i
         ("id_tangent", "double t, const double *x, const double *qdd, const double *pr, const double *p, "
          "const double *dx, const double *dp, double *dtau", eom.inverse_dynamics[:nq],
          list(s.q) + list(s.qd) + chosen, SENSITIVITY_BLOCK, "d tau along (dx, dp) at fixed qdd"),
+        ("id_tangent1", "double t, const double *x, const double *qdd, const double *pr, const double *p, "
+         "const double *dx, const double *dp, double *dtau", eom.inverse_dynamics[:nq],
+         list(s.q) + list(s.qd) + chosen, 1, "d tau along one (dx, dp) at fixed qdd"),
         ("points_tangent", "double t, const double *x, const double *pr, const double *p, const double *dx, "
          "const double *dp, double *dpoints", eom.points, list(s.q) + chosen, 1, "d points along (dx, dp)"),
     ]:
@@ -578,7 +601,7 @@ def sensitivity_functions(eom, prefix: str, names: dict, parameters, part_ops: i
             spelled.update((v.name, f"dx[{j * nx + k}]") for k, v in enumerate(col[:nd]))
             spelled.update((v.name, f"dp[{j * ns + k}]") for k, v in enumerate(col[nd:]))
         defs, jac = forward_derivatives(eom, outputs, directions, prefix="T", tangent=tangent)
-        target = "dtau" if fname == "id_tangent" else "dpoints"
+        target = "dtau" if fname.startswith("id_tangent") else "dpoints"
         n = len(outputs)
         fn = Function(f"{prefix}_{fname}", args, [(f"{target}[{j * n + i}]", None) for j in range(block)
                                                   for i in range(n)], doc)
@@ -700,8 +723,9 @@ def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None 
         metadata["sensitivity_params"] = parameters
     body = {f"body_{e.name[len(prefix) + 1:]}": e.body for e in emitted}
     jac_bodies = dict(body=body.pop("body_id_jacobian", None), points_body=body.pop("body_points_jacobian", None))
-    sens_subs = dict(ns=len(parameters or ()), block=SENSITIVITY_BLOCK,
+    sens_subs = dict(ns=len(parameters or ()), block=SENSITIVITY_BLOCK, single=SENSITIVITY_SINGLE,
                      sens_names=", ".join(parameters or ()) or "none", id_body=body.pop("body_id_tangent", None),
+                     id1_body=body.pop("body_id_tangent1", None),
                      points_body=body.pop("body_points_tangent", None))
     jacobian_text = string.Template(_JACOBIAN_FUNCTIONS).substitute(subs, **jac_bodies) if jacobian else ""
     if parameters is not None:
@@ -734,7 +758,7 @@ def emit(eom, module_name: str, count_parts: bool = False, part_ops: int | None 
 
 #: functions whose parts go into derivative units (``<module>_deriv<k>.c``), which
 #: :mod:`appell.extensions` compiles at ``-O1`` (:data:`appell.extensions.DERIVATIVE_ARGS`)
-DERIVATIVE_FUNCTIONS = ("id_jacobian", "points_jacobian", "id_tangent", "points_tangent")
+DERIVATIVE_FUNCTIONS = ("id_jacobian", "points_jacobian", "id_tangent", "id_tangent1", "points_tangent")
 
 
 def _units(module_name: str, emitted, prefix: str) -> dict:
