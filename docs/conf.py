@@ -74,6 +74,9 @@ LONG_EXAMPLES = {
     # six variants of the Korayem arm, four of them flexible models with analytic derivatives for
     # radau5: ~9 min of compiling on 2 cores from an empty cache; docs/korayem2017.{png,md} are its output
     "korayem2017_compare.py",
+    # the Korayem arm's load-carrying capacity: an OCP and a bisection of seven more, ~5 min of CPU;
+    # docs/design_load_capacity.png is its figure, docs/tutorials/design.md states its table
+    "design_load_capacity.py",
 }
 
 

@@ -60,6 +60,10 @@ decides each fixed ``m`` by the smallest load factor ``s`` (the largest ``|u_i| 
 over the nodes; feasible iff ``s <= 1``) that an OCP at that ``m`` reaches, replayed through
 ``simulate``; its bracket starts 1 % either side of the OCP's payload, is checked to hold it, and is
 halved to 1e-3 of it (each fixed-payload OCP warm-started from the nearest solution so far).
+IPOPT's maximum is a local one, and which one it reaches depends on round-off in its path: when the
+payload 1 % above it is still feasible, the maximisation starts again from that feasible solution
+(at most ``MAX_RESTARTS`` times; the restarts are reported), so the bracket that the bisection checks
+holds the answer it reports.
 
     python examples/design_load_capacity.py
 """
@@ -87,6 +91,7 @@ T, N, SUB = 1.0, 10, 2  # the move (s), the input intervals, shooting sub-interv
 MODES = 1  # per bending direction and link
 RTOL, ATOL = 1e-8, 1e-10
 BRACKET, BISECTION_TOL = 0.01, 1e-3  # the bisection's start bracket and its final width, of the OCP's payload
+MAX_RESTARTS = 4  # maximisations started again from a feasible larger payload (IPOPT's optimum is local)
 IPOPT = {"hessian_approximation": "limited-memory", "limited_memory_max_history": 50, "tol": 1e-8, "constr_viol_tol": 1e-9, "max_iter": 400}
 
 
@@ -278,17 +283,19 @@ class Problem:
         return s_nodes <= 1.0, sol, s_nodes, gap
 
 
-def bisection(problem, ocp):
+def bisection(problem, ocp, known=None):
     """The largest feasible payload by bisection, started 1 % either side of the OCP's, each test
-    warm-started from the nearest solution so far. Returns a dict with the bracket's history."""
+    warm-started from the nearest solution so far (``known``: ``{m: problem.feasible(m, ...)}`` already
+    decided). Returns a dict with the bracket's history."""
     m_star = ocp["m"]
     lo, hi = m_star * (1 - BRACKET), m_star * (1 + BRACKET)
     history = []
     solutions = {m_star: ocp}
+    known = dict(known or {})
 
     def test(m):
         near = min(solutions, key=lambda k: abs(k - m))
-        ok, sol, s, gap = problem.feasible(m, solutions[near])
+        ok, sol, s, gap = known.pop(m) if m in known else problem.feasible(m, solutions[near])
         solutions[m] = sol
         history.append({"m": m, "feasible": bool(ok), "s": s, "iterations": sol["iterations"], "cpu": sol["cpu"],
                         "gap": gap, "status": sol["status"]})
@@ -314,11 +321,20 @@ def run(print_level=0):
     # then the largest payload from there
     nominal = problem.solve(problem.nominal, guess, print_level=print_level)
     ocp = problem.solve(None, nominal, print_level=print_level)
+    # IPOPT's optimum is local: if 1 % more payload is still feasible, maximise again from that solution
+    restarts = []
+    for _ in range(MAX_RESTARTS + 1):
+        upper = ocp["m"] * (1 + BRACKET)
+        check = problem.feasible(upper, ocp)
+        if not check[0] or len(restarts) == MAX_RESTARTS:
+            break
+        restarts.append({"m": ocp["m"], "feasible_above": upper, "s": check[2], "iterations": ocp["iterations"]})
+        ocp = problem.solve(None, check[1], print_level=print_level)
     res, s_nodes, s_dense, gap = problem.replay(ocp)
-    bis = bisection(problem, ocp)
+    bis = bisection(problem, ocp, known={upper: check})  # the loop ends having checked this ocp's upper end
     tip = res.points()["forearm.tip_v"], res.points()["forearm.tip_w"]
     summary = {"status": ocp["status"], "iterations": ocp["iterations"], "ocp_cpu": ocp["cpu"],
-               "payload": ocp["m"], "nominal": problem.nominal,
+               "payload": ocp["m"], "nominal": problem.nominal, "restarts": restarts,
                "bisection_payload": bis["m"], "bisection_low": bis["low"], "bisection_high": bis["high"],
                "bracket_holds": bis["bracket_holds"], "ratio": bis["m"] / ocp["m"],
                "bisection_solves": len(bis["history"]),
@@ -343,6 +359,8 @@ def table(out):
             f"{s['bisection_high']:.5f}], {s['bisection_solves']} solves, {s['bisection_iterations']} iterations, "
             f"{s['bisection_cpu']:.1f} s CPU",
             f"bisection / OCP               {s['ratio']:.6f}",
+            *[f"  restart: IPOPT stopped at {r['m']:.5f} kg, but {r['feasible_above']:.5f} kg is feasible "
+              f"(s = {r['s']:.6f}): maximised again from there" for r in s["restarts"]],
             f"replay: goal gap at T {s['replay_goal_gap']:.2e} (rad, m, per s); IPOPT's last node "
             f"{s['replay_node_gap']:.2e}",
             f"replay: load factor max |u|/U + |w|/W at the nodes {s['load_nodes']:.8f}, between them "

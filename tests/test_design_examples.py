@@ -101,3 +101,6 @@ def test_load_capacity_example_meets_its_targets():
     assert abs(s["ratio"] - 1) <= 1e-3
     for h in out["bisection"]["history"]:
         assert h["feasible"] == (h["m"] <= s["bisection_low"])
+    # a restart (IPOPT's local maximum below a payload found feasible) ends above what it restarted from
+    for r in s["restarts"]:
+        assert r["feasible_above"] > r["m"] and r["s"] <= 1 and s["payload"] >= r["feasible_above"] * (1 - 1e-3)
