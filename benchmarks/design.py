@@ -77,23 +77,33 @@ def _best(fn, repeat):
 
 
 def sensitivity_cost(model, repeat):
+    """The runs of one method in turn, ``repeat`` rounds, the least CPU time of each: a slow spell of
+    the shared machine then falls on every run of a round alike, not on one figure."""
     import appell
 
     t = np.linspace(0.0, 2.0, 201)
     rows = []
     for method in ("dopri5", "radau5"):
         opts = dict(method=method, rtol=1e-9, atol=1e-12, t_eval=t)
-        plain, rp = _best(lambda: appell.simulate(model, (0.0, 2.0), **opts), repeat)
-        for errcon in ((True, False) if method == "dopri5" else (False, True)):
-            for n in (1, 2, 4):
-                sec, rs = _best(lambda: appell.simulate(model, (0.0, 2.0), sensitivities=NAMES[:n],
-                                                        sensitivity_errcon=errcon, **opts), repeat)
-                rows.append({"method": method, "errcon": errcon, "n_p": n, "plain_s": plain, "sens_s": sec,
-                             "ratio": sec / plain, "target": 1 + 0.6 * n, "forward_fd": 1 + n, "central_fd": 1 + 2 * n,
-                             "plain_steps": int(rp.stats["steps"]), "sens_steps": int(rs.stats["steps"]),
-                             "per_evaluation": (sec / rs.stats["nfev"]) / (plain / rp.stats["nfev"])})
-                print(f"  {method} errcon={errcon} n_p={n}: {sec / plain:.2f}x the plain run "
-                      f"({rs.stats['steps']} steps vs {rp.stats['steps']})", flush=True)
+        cases = [(None, 0)] + [(errcon, n) for errcon in ((True, False) if method == "dopri5" else (False, True))
+                               for n in (1, 2, 4)]
+        runs = {c: (lambda: appell.simulate(model, (0.0, 2.0), **opts)) if c[0] is None else
+                (lambda c=c: appell.simulate(model, (0.0, 2.0), sensitivities=NAMES[:c[1]],
+                                             sensitivity_errcon=c[0], **opts)) for c in cases}
+        best, last = {c: np.inf for c in cases}, {}
+        for _ in range(repeat):
+            for c in cases:
+                sec, last[c] = _best(runs[c], 1)
+                best[c] = min(best[c], sec)
+        plain, rp = best[(None, 0)], last[(None, 0)]
+        for c in cases[1:]:
+            (errcon, n), sec, rs = c, best[c], last[c]
+            rows.append({"method": method, "errcon": errcon, "n_p": n, "plain_s": plain, "sens_s": sec,
+                         "ratio": sec / plain, "target": 1 + 0.6 * n, "forward_fd": 1 + n, "central_fd": 1 + 2 * n,
+                         "plain_steps": int(rp.stats["steps"]), "sens_steps": int(rs.stats["steps"]),
+                         "per_evaluation": (sec / rs.stats["nfev"]) / (plain / rp.stats["nfev"])})
+            print(f"  {method} errcon={errcon} n_p={n}: {sec / plain:.2f}x the plain run "
+                  f"({rs.stats['steps']} steps vs {rp.stats['steps']})", flush=True)
     return rows
 
 
