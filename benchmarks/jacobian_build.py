@@ -38,10 +38,18 @@ def cpu():
     a, b = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
     return a.ru_utime + a.ru_stime + b.ru_utime + b.ru_stime
 
-def per_call_us(fn, *args):
-    fn(*args)
-    n = max(1, int(0.02 / max(timeit.timeit(lambda: fn(*args), number=1, timer=time.process_time), 1e-9)))
-    return min(timeit.repeat(lambda: fn(*args), number=n, repeat=7, timer=time.process_time)) / n * 1e6
+def per_call_us(*calls, rounds=25):
+    # the calls timed in turn, round after round, the least of each: a slow spell of the shared machine
+    # falls on every call of a round alike, not on one figure of the ratio
+    fns = [lambda fn=fn, args=args: fn(*args) for fn, *args in calls]
+    for f in fns:
+        f()
+    ns = [max(1, int(0.01 / max(timeit.timeit(f, number=1, timer=time.process_time), 1e-9))) for f in fns]
+    best = [float("inf")] * len(fns)
+    for _ in range(rounds):
+        for k, (f, n) in enumerate(zip(fns, ns)):
+            best[k] = min(best[k], timeit.timeit(f, number=n, timer=time.process_time) / n * 1e6)
+    return best
 
 import appell
 from benchmarks.build_levers import case_spec
@@ -54,7 +62,7 @@ c2 = cpu()
 rng = np.random.default_rng(20261217)
 x = model.x0 + 0.05 * rng.standard_normal(len(model.x_names))
 c, pr, p, u = model._c, model.prescribed(0.0), model.params(), model.inputs(0.0)
-rhs_us, jac_us = per_call_us(c.rhs, 0.0, x, pr, p, u), per_call_us(c.jacobian, 0.0, x, pr, p, u)
+rhs_us, jac_us = per_call_us((c.rhs, 0.0, x, pr, p, u), (c.jacobian, 0.0, x, pr, p, u))
 print(json.dumps({"plain_cpu_s": c1 - c0, "jacobian_cpu_s": c2 - c1, "rhs_us": rhs_us, "jacobian_us": jac_us,
                   "rhs_ops": sum(model.ops["rhs"].values()), "jacobian_ops": sum(model.ops["jacobian"].values())}))
 """

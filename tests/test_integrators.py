@@ -339,12 +339,18 @@ def test_a_python_rk4_diverging_suggests_radau5(presets):
 
 
 def test_the_cli_runs_dopri5_unless_the_spec_names_a_method(tmp_path):
-    """``appell simulate``: the spec's method where it names one (the two-link arm: DOP853), else dopri5."""
+    """``appell simulate``: the spec's method where it names one (the two-link arm, its method set to
+    scipy's DOP853 here: the shipped examples name C methods), else dopri5."""
     import subprocess
     import sys
 
-    for example, method in (("cylindrical_arm", "dopri5"), ("two_link_rp", "DOP853")):
-        r = subprocess.run([sys.executable, "-m", "appell.cli", "simulate", EXAMPLES / f"{example}.toml",
+    text = (EXAMPLES / "two_link_rp.toml").read_text()
+    named = text.replace('method = "dopri5"', 'method = "DOP853"', 1)
+    assert named != text
+    (tmp_path / "two_link_rp_dop853.toml").write_text(named)
+    for spec, method in ((EXAMPLES / "cylindrical_arm.toml", "dopri5"), (tmp_path / "two_link_rp_dop853.toml", "DOP853")):
+        example = spec.stem
+        r = subprocess.run([sys.executable, "-m", "appell.cli", "simulate", spec,
                             "--out", tmp_path / example, "--t-end", "0.05"], capture_output=True, text=True)
         assert r.returncode == 0, r.stderr
         assert f"with {method} ..." in r.stderr, r.stderr
