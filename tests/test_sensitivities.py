@@ -151,6 +151,32 @@ def test_param_jacobian_equals_central_differences_of_rhs(sens_model, key):
     assert worst < 1e-7
 
 
+@pytest.mark.parametrize("key", ["sliding_eb", "timoshenko", "joint_laws"])
+def test_one_tangent_function_equals_the_block_of_four(sens_model, key):
+    """A last block of one or two tangents goes through ``id_tangent1``, the others through the block of
+    four: the same directional derivatives, at random states with modal coordinates of 10 % deflection
+    scale and random directions, to round-off."""
+    model = sens_model(key)
+    c = model._c
+    nx, ns = len(model.x_names), len(model.sensitivity_params)
+    rng = np.random.default_rng(23)
+    modal = np.array(["." in n and n.split(".")[1][0] in "vwt" for n in model.x_names])
+    for t in (0.05, 0.3):
+        x = model.x0 + rng.standard_normal(nx) * np.where(modal, 0.1 * 0.2, 0.3)
+        pr, p, u = model.prescribed(t), model.params(), model.inputs(t)
+        dx, dp = rng.standard_normal((4, nx)), rng.standard_normal((4, ns))
+        xdot4, block = c.sensitivity(t, x, pr, p, u, dx, dp)  # 4 columns: the block
+        scale = np.max(np.abs(block), axis=0) + 1e-300
+        for cols in ([0], [3], [1, 2]):  # 1 and 2 columns: one tangent at a time
+            xdot, single = c.sensitivity(t, x, pr, p, u, dx[cols], dp[cols])
+            np.testing.assert_array_equal(xdot, xdot4)
+            assert np.max(np.abs(single - block[cols]) / scale) < 1e-10, (key, t, cols)
+        six_x, six_p = np.vstack([dx, dx[:2]]), np.vstack([dp, dp[:2]])  # a block of 4, then 2 alone
+        _, six = c.sensitivity(t, x, pr, p, u, six_x, six_p)
+        np.testing.assert_array_equal(six[:4], block)
+        assert np.max(np.abs(six[4:] - block[:2]) / scale) < 1e-10, (key, t)
+
+
 def test_param_jacobian_columns_follow_the_names_asked(sens_model):
     model = sens_model("joint_laws")
     x = model.x0 + 0.1
